@@ -1,0 +1,391 @@
+//! The vehicle: rotor geometry, mass properties, and the effectiveness matrix
+//! Y that maps rotor thrusts to the body wrench (the paper's Eq. 2-3).
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use crate::propeller::{Propeller, PropellerError};
+
+/// Number of rotors: the paper's octorotor. Fixed so that the core can use
+/// fixed-size matrices; a vehicle file with another count is refused.
+pub const N_ROTORS: usize = 8;
+
+/// Standard gravity, m/s^2.
+pub const GRAVITY: f64 = 9.80665;
+
+/// Body wrench [fx, fy, fz, tx, ty, tz]: body FRD, N and N m.
+pub type Wrench = SVector<f64, 6>;
+/// One value per rotor (thrusts in N, speeds in rad/s, ...).
+pub type RotorVector = SVector<f64, N_ROTORS>;
+/// Effectiveness matrix Y (6 x 8): rotor thrusts (N) to body wrench.
+pub type Effectiveness = SMatrix<f64, 6, N_ROTORS>;
+/// Allocation matrix (8 x 6), e.g. the pseudo-inverse of Y.
+pub type AllocationMatrix = SMatrix<f64, N_ROTORS, 6>;
+
+/// Sense of rotation of a rotor at positive speed, about its axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spin {
+    /// Counter-clockwise seen from the axis tip: angular velocity along +axis.
+    Ccw,
+    /// Clockwise seen from the axis tip: angular velocity along -axis.
+    Cw,
+}
+
+impl Spin {
+    /// +1 for CCW (spin along +axis), -1 for CW.
+    pub fn sign(self) -> f64 {
+        match self {
+            Spin::Ccw => 1.0,
+            Spin::Cw => -1.0,
+        }
+    }
+}
+
+/// One rotor as given: position and thrust axis in body FRD.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RotorSpec {
+    /// Hub position from the body centre, body FRD, m.
+    pub position: Vector3<f64>,
+    /// Direction of positive thrust, body FRD (normalised on validation).
+    pub axis: Vector3<f64>,
+    /// Rotation sense at positive speed.
+    pub spin: Spin,
+    /// Propeller mounted on this rotor.
+    pub propeller: Propeller,
+}
+
+/// A vehicle as given, before validation. All frames body FRD, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleSpec {
+    /// Vehicle name.
+    pub name: String,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Inertia about the centre of mass, body FRD, kg m^2.
+    pub inertia: Matrix3<f64>,
+    /// Rotors (exactly [`N_ROTORS`]).
+    pub rotors: Vec<RotorSpec>,
+    /// First-order time constant of the rotor speed, s.
+    pub motor_time_constant: f64,
+    /// Inertia of one rotor (motor bell + propeller) about its axis, kg m^2.
+    pub rotor_inertia: f64,
+    /// Air density, kg/m^3.
+    pub air_density: f64,
+    /// Height of the centre above flat ground when resting, m.
+    pub contact_height: f64,
+    /// Whether the rotor drag torque enters Y and the plant.
+    pub drag_torque: bool,
+}
+
+/// A validated rotor: unit axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rotor {
+    /// Hub position, body FRD, m.
+    pub position: Vector3<f64>,
+    /// Unit thrust axis, body FRD.
+    pub axis: Vector3<f64>,
+    /// Rotation sense at positive speed.
+    pub spin: Spin,
+    /// Propeller.
+    pub propeller: Propeller,
+}
+
+/// Why a vehicle description cannot be flown.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// Not exactly eight rotors.
+    #[error("the vehicle needs exactly {N_ROTORS} rotors, got {0}")]
+    RotorCount(usize),
+    /// A scalar that must be positive (or non-negative) is not.
+    #[error("must be {bound}, got {value}")]
+    OutOfRange {
+        /// Field path, e.g. `mass`.
+        field: String,
+        /// What it must be.
+        bound: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The inertia matrix is not symmetric.
+    #[error("inertia is not symmetric")]
+    InertiaNotSymmetric,
+    /// The inertia matrix is not positive definite.
+    #[error("inertia is not positive definite")]
+    InertiaNotPositiveDefinite,
+    /// A rotor axis has (near) zero length.
+    #[error("rotor {rotor} has an axis of zero length")]
+    ZeroAxis {
+        /// Rotor number, 1-based.
+        rotor: usize,
+    },
+    /// A propeller's data is unusable.
+    #[error("propeller `{name}`: {source}")]
+    Propeller {
+        /// Propeller name.
+        name: String,
+        /// The reason.
+        source: PropellerError,
+    },
+    /// Y has rank below 6: some wrench direction cannot be produced.
+    #[error("the rotor geometry gives Y of rank {rank} < 6 (singular values {singular:?}): the vehicle is not fully actuated")]
+    RankDeficient {
+        /// Numerical rank of Y.
+        rank: usize,
+        /// Singular values of Y, descending.
+        singular: Vec<f64>,
+    },
+}
+
+impl ModelError {
+    /// The vehicle-file field the error is about, as a path (`rotors[2].axis`).
+    pub fn field(&self) -> String {
+        match self {
+            ModelError::RotorCount(_) | ModelError::RankDeficient { .. } => "rotors".into(),
+            ModelError::OutOfRange { field, .. } => field.clone(),
+            ModelError::InertiaNotSymmetric | ModelError::InertiaNotPositiveDefinite => {
+                "inertia".into()
+            }
+            ModelError::ZeroAxis { rotor } => format!("rotors[{}].axis", rotor - 1),
+            ModelError::Propeller { name, source } => {
+                let leaf = match source {
+                    PropellerError::NotPositive { field, .. } => field,
+                    PropellerError::BadRange(..) => "rpm_range",
+                    PropellerError::NotMonotonic => "ct_range",
+                };
+                format!("propellers.{name}.{leaf}")
+            }
+        }
+    }
+}
+
+/// A validated vehicle with its derived matrices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vehicle {
+    spec: VehicleSpec,
+    rotors: [Rotor; N_ROTORS],
+    inertia_inv: Matrix3<f64>,
+    drag_arms: RotorVector,
+    y: Effectiveness,
+    y_pinv: AllocationMatrix,
+}
+
+/// Y from geometry: column i is [X_i ; P_i x X_i + yaw_arm_i X_i], body frame.
+///
+/// `yaw_arm_i` (m) is the signed drag torque per unit thrust about the axis
+/// (-spin * C_Q/C_T * D for a real rotor, 0 to ignore drag as the paper does).
+pub fn effectiveness_matrix(
+    positions: &[Vector3<f64>; N_ROTORS],
+    axes: &[Vector3<f64>; N_ROTORS],
+    yaw_arms: &RotorVector,
+) -> Effectiveness {
+    let mut y = Effectiveness::zeros();
+    for i in 0..N_ROTORS {
+        let x = axes[i];
+        let t = positions[i].cross(&x) + x * yaw_arms[i];
+        y.fixed_view_mut::<3, 1>(0, i).copy_from(&x);
+        y.fixed_view_mut::<3, 1>(3, i).copy_from(&t);
+    }
+    y
+}
+
+/// Moore-Penrose pseudo-inverse Y^T (Y Y^T)^-1 of a full-rank Y (Eq. 10).
+pub fn pseudo_inverse(y: &Effectiveness) -> Option<AllocationMatrix> {
+    let yyt = y * y.transpose();
+    yyt.cholesky().map(|c| y.transpose() * c.inverse())
+}
+
+/// Numerical rank of Y and its singular values (descending).
+pub fn rank(y: &Effectiveness) -> (usize, Vec<f64>) {
+    let svd = y.svd(false, false);
+    let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
+    s.sort_by(|a, b| b.total_cmp(a));
+    let tol = s[0] * 1e-9;
+    (s.iter().filter(|&&v| v > tol).count(), s)
+}
+
+impl Vehicle {
+    /// Validates a description and derives Y (linearised at hover) and Y^+.
+    pub fn new(spec: VehicleSpec) -> Result<Self, ModelError> {
+        let positive = |field: &str, value: f64, bound: &'static str, ok: bool| {
+            if ok {
+                Ok(())
+            } else {
+                Err(ModelError::OutOfRange {
+                    field: field.into(),
+                    bound,
+                    value,
+                })
+            }
+        };
+        positive("mass", spec.mass, "positive", spec.mass > 0.0)?;
+        let tau = spec.motor_time_constant;
+        positive("motor_time_constant", tau, "positive", tau > 0.0)?;
+        let ri = spec.rotor_inertia;
+        positive("rotor_inertia", ri, "zero or positive", ri >= 0.0)?;
+        let rho = spec.air_density;
+        positive("air_density", rho, "positive", rho > 0.0)?;
+        let h = spec.contact_height;
+        positive("contact_height", h, "zero or positive", h >= 0.0)?;
+
+        let j = spec.inertia;
+        if (j - j.transpose()).abs().max() > 1e-12 * j.abs().max().max(1e-300) {
+            return Err(ModelError::InertiaNotSymmetric);
+        }
+        let inertia_inv = j
+            .cholesky()
+            .filter(|c| c.l().diagonal().iter().all(|d| *d > 0.0))
+            .map(|c| c.inverse())
+            .ok_or(ModelError::InertiaNotPositiveDefinite)?;
+
+        if spec.rotors.len() != N_ROTORS {
+            return Err(ModelError::RotorCount(spec.rotors.len()));
+        }
+        let mut rotors = Vec::with_capacity(N_ROTORS);
+        for (i, r) in spec.rotors.iter().enumerate() {
+            let norm = r.axis.norm();
+            if !(norm > 1e-9) {
+                return Err(ModelError::ZeroAxis { rotor: i + 1 });
+            }
+            r.propeller
+                .validate()
+                .map_err(|source| ModelError::Propeller {
+                    name: r.propeller.name.clone(),
+                    source,
+                })?;
+            rotors.push(Rotor {
+                position: r.position,
+                axis: r.axis / norm,
+                spin: r.spin,
+                propeller: r.propeller.clone(),
+            });
+        }
+        let rotors: [Rotor; N_ROTORS] = rotors
+            .try_into()
+            .map_err(|v: Vec<Rotor>| ModelError::RotorCount(v.len()))?;
+
+        let positions = rotors.each_ref().map(|r| r.position);
+        let axes = rotors.each_ref().map(|r| r.axis);
+        let (rank6, singular) = rank(&effectiveness_matrix(
+            &positions,
+            &axes,
+            &RotorVector::zeros(),
+        ));
+        if rank6 < 6 {
+            return Err(ModelError::RankDeficient {
+                rank: rank6,
+                singular,
+            });
+        }
+
+        // The drag torque per thrust, C_Q/C_T * D, varies with speed: linearise
+        // at the hover speeds, found by fixed-point iteration from no drag
+        // (the arm is ~3 % of the beam, so a few rounds converge to 1e-15).
+        let hover = Wrench::new(0.0, 0.0, -spec.mass * GRAVITY, 0.0, 0.0, 0.0);
+        let mut arms = RotorVector::zeros();
+        let mut y = effectiveness_matrix(&positions, &axes, &arms);
+        let mut y_pinv = pseudo_inverse(&y).ok_or(ModelError::RankDeficient {
+            rank: rank6,
+            singular: vec![],
+        })?;
+        if spec.drag_torque {
+            for _ in 0..8 {
+                let thrust = y_pinv * hover;
+                for (i, r) in rotors.iter().enumerate() {
+                    let speed = r.propeller.speed_for_thrust(thrust[i], rho);
+                    arms[i] = -r.spin.sign() * r.propeller.drag_arm(speed);
+                }
+                y = effectiveness_matrix(&positions, &axes, &arms);
+                let (rank_d, singular) = rank(&y);
+                y_pinv = pseudo_inverse(&y)
+                    .filter(|_| rank_d == 6)
+                    .ok_or(ModelError::RankDeficient {
+                        rank: rank_d,
+                        singular,
+                    })?;
+            }
+        }
+        Ok(Vehicle {
+            spec,
+            rotors,
+            inertia_inv,
+            drag_arms: arms,
+            y,
+            y_pinv,
+        })
+    }
+
+    /// The description this vehicle was built from.
+    pub fn spec(&self) -> &VehicleSpec {
+        &self.spec
+    }
+
+    /// Validated rotors (unit axes), body FRD.
+    pub fn rotors(&self) -> &[Rotor; N_ROTORS] {
+        &self.rotors
+    }
+
+    /// Mass, kg.
+    pub fn mass(&self) -> f64 {
+        self.spec.mass
+    }
+
+    /// Inertia, body FRD, kg m^2.
+    pub fn inertia(&self) -> &Matrix3<f64> {
+        &self.spec.inertia
+    }
+
+    /// Inverse inertia, body FRD, 1/(kg m^2).
+    pub fn inertia_inv(&self) -> &Matrix3<f64> {
+        &self.inertia_inv
+    }
+
+    /// Air density, kg/m^3.
+    pub fn air_density(&self) -> f64 {
+        self.spec.air_density
+    }
+
+    /// Effectiveness matrix Y (body FRD, thrust N to wrench N / N m),
+    /// with the rotor drag torque linearised at hover when enabled.
+    pub fn effectiveness(&self) -> &Effectiveness {
+        &self.y
+    }
+
+    /// Pseudo-inverse of Y: wrench to thrusts (the paper's Eq. 13 in thrust).
+    pub fn pseudo_inverse(&self) -> &AllocationMatrix {
+        &self.y_pinv
+    }
+
+    /// Signed drag torque per unit thrust about each axis used in Y, m.
+    pub fn drag_arms(&self) -> &RotorVector {
+        &self.drag_arms
+    }
+
+    /// Wrench that holds the vehicle level against gravity g (m/s^2), body FRD.
+    pub fn hover_wrench(&self, gravity: f64) -> Wrench {
+        Wrench::new(0.0, 0.0, -self.spec.mass * gravity, 0.0, 0.0, 0.0)
+    }
+
+    /// Signed rotor speeds (rad/s) that give the thrusts (N), unclipped.
+    pub fn speeds_for_thrusts(&self, thrusts: &RotorVector) -> RotorVector {
+        let rho = self.spec.air_density;
+        RotorVector::from_fn(|i, _| {
+            self.rotors[i]
+                .propeller
+                .speed_for_thrust(thrusts[i], rho)
+        })
+    }
+
+    /// Signed rotor thrusts (N) at the speeds (rad/s).
+    pub fn thrusts_for_speeds(&self, speeds: &RotorVector) -> RotorVector {
+        let rho = self.spec.air_density;
+        RotorVector::from_fn(|i, _| self.rotors[i].propeller.thrust(speeds[i], rho))
+    }
+
+    /// Total shaft power, W, at the speeds (rad/s), by Eq. 7.
+    pub fn power(&self, speeds: &RotorVector) -> f64 {
+        let rho = self.spec.air_density;
+        (0..N_ROTORS)
+            .map(|i| self.rotors[i].propeller.power(speeds[i], rho))
+            .sum()
+    }
+}

@@ -1,0 +1,149 @@
+//! Bad vehicle files fail with the field and the line at fault.
+
+use omni_model::{FileError, Vehicle};
+
+/// The default vehicle file with one line replaced; returns the text and the
+/// 1-based line number of the replacement.
+fn edited(find: &str, replace: &str, nth: usize) -> (String, usize) {
+    let src = Vehicle::paper_default_toml();
+    let mut count = 0;
+    let mut out = Vec::new();
+    let mut at = 0;
+    for (i, line) in src.lines().enumerate() {
+        if line.trim_start().starts_with(find) {
+            count += 1;
+            if count == nth {
+                out.push(replace.to_string());
+                at = i + 1;
+                continue;
+            }
+        }
+        out.push(line.to_string());
+    }
+    assert!(at > 0, "no line {find} #{nth}");
+    (out.join("\n"), at)
+}
+
+fn fails(src: &str) -> (String, Option<usize>, String) {
+    match Vehicle::from_toml(src, "test.toml") {
+        Err(FileError::Field { field, line, message, .. }) => (field, line, message),
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("accepted a bad file"),
+    }
+}
+
+#[test]
+fn the_embedded_vehicle_loads() {
+    let v = Vehicle::from_toml(Vehicle::paper_default_toml(), "x").unwrap();
+    assert_eq!(v.mass(), 3.0);
+    assert_eq!(v.spec().name, "paper-octorotor");
+}
+
+#[test]
+fn missing_field_is_named() {
+    let (src, _) = edited("mass =", "", 1);
+    let (field, _line, message) = fails(&src);
+    assert!(message.contains("missing field `mass`"), "{message}");
+    assert!(field.contains("top level") || field.is_empty() || field == ".", "{field}");
+    let err = Vehicle::from_toml(&src, "test.toml").unwrap_err().to_string();
+    assert!(err.contains("mass") && err.contains("test.toml"), "{err}");
+}
+
+#[test]
+fn mistyped_field_names_field_and_line() {
+    let (src, at) = edited("mass =", "mass = \"heavy\"", 1);
+    let (field, line, message) = fails(&src);
+    assert_eq!(field, "mass");
+    assert_eq!(line, Some(at));
+    assert!(message.contains("invalid type"), "{message}");
+}
+
+#[test]
+fn non_finite_values_are_refused_where_they_stand() {
+    for bad in ["nan", "inf", "-inf"] {
+        let (src, at) = edited("mass =", &format!("mass = {bad}"), 1);
+        let (field, line, message) = fails(&src);
+        assert_eq!(field, "mass");
+        assert_eq!(line, Some(at));
+        assert!(message.contains("finite"), "{message}");
+    }
+    let (src, at) = edited("axis =", "axis = [0.1, nan, 0.5]", 3);
+    let (field, line, _) = fails(&src);
+    assert_eq!(field, "rotors[2].axis[1]");
+    assert_eq!(line, Some(at));
+}
+
+#[test]
+fn zero_axis_is_refused_with_its_rotor_and_line() {
+    let (src, at) = edited("axis =", "axis = [0.0, 0.0, 0.0]", 4);
+    let (field, line, message) = fails(&src);
+    assert_eq!(field, "rotors[3].axis");
+    assert_eq!(line, Some(at));
+    assert!(message.contains("rotor 4") && message.contains("zero length"), "{message}");
+}
+
+#[test]
+fn inertia_not_positive_definite_is_refused() {
+    let (src, at) = edited("inertia =", "inertia = [[0.8, 0.0, 0.0],", 1);
+    let src = src.replace("[0.0, 0.0, 0.8]]", "[0.0, 0.0, -0.1]]");
+    let (field, line, message) = fails(&src);
+    assert_eq!(field, "inertia");
+    assert_eq!(line, Some(at));
+    assert!(message.contains("positive definite"), "{message}");
+    let src = Vehicle::paper_default_toml().replace("[0.0, 0.8, 0.0],", "[0.3, 0.8, 0.0],");
+    let (_, _, message) = fails(&src);
+    assert!(message.contains("symmetric"), "{message}");
+}
+
+#[test]
+fn rank_deficient_geometry_is_refused() {
+    // All eight rotors pointing up: no horizontal force, no yaw torque.
+    let mut src = Vehicle::paper_default_toml().to_string();
+    for axis in [
+        "[-0.788675, 0.211325, 0.57735]",
+        "[0.211325, 0.788675, -0.57735]",
+        "[-0.211325, -0.788675, -0.57735]",
+        "[0.788675, -0.211325, 0.57735]",
+    ] {
+        src = src.replace(axis, "[0.0, 0.0, 1.0]");
+    }
+    let (field, line, message) = fails(&src);
+    assert_eq!(field, "rotors");
+    assert!(line.is_some());
+    assert!(message.contains("rank") && message.contains("< 6"), "{message}");
+}
+
+#[test]
+fn wrong_rotor_count_unknown_propeller_and_typos_are_refused() {
+    let src = Vehicle::paper_default_toml();
+    let cut = src.rfind("[[rotors]]").unwrap();
+    let (field, _, message) = fails(&src[..cut]);
+    assert_eq!(field, "rotors");
+    assert!(message.contains("exactly 8 rotors, got 7"), "{message}");
+
+    let (src2, at) = edited("propeller =", "propeller = \"apc9\"", 6);
+    let (field, line, message) = fails(&src2);
+    assert_eq!(field, "rotors[5].propeller");
+    assert_eq!(line, Some(at));
+    assert!(message.contains("apc9") && message.contains("apc2"), "{message}");
+
+    let (src3, at) = edited("mass =", "mas = 3.0", 1);
+    let (_, line, message) = fails(&src3);
+    assert_eq!(line, Some(at));
+    assert!(message.contains("unknown field `mas`"), "{message}");
+}
+
+#[test]
+fn a_file_defines_its_own_propeller() {
+    let src = Vehicle::paper_default_toml().replace("propeller = \"apc2\"", "propeller = \"big\"")
+        + "\n[propellers.big]\ndiameter = 0.2\nrpm_range = [1000, 20000]\nct_range = [0.07, 0.07]\ncp_range = [0.03, 0.03]\nreverse_ct_ratio = 0.8\n";
+    let v = Vehicle::from_toml(&src, "big.toml").unwrap();
+    assert_eq!(v.rotors()[0].propeller.diameter, 0.2);
+    assert_eq!(v.rotors()[0].propeller.reverse_ct_ratio, 0.8);
+
+    let bad = src.replace("diameter = 0.2", "diameter = -0.2");
+    let (field, line, message) = fails(&bad);
+    assert_eq!(field, "propellers.big.diameter");
+    assert!(line.is_some());
+    assert!(message.contains("positive"), "{message}");
+}
