@@ -1,1 +1,360 @@
-pub fn x(){}
+//! omni-plant: the octorotor's physics, pure and deterministic.
+//!
+//! Rigid body in 6 DoF (world NED, body FRD), integrated by classic RK4 at a
+//! fixed step; first-order motors with speed limits; thrust and drag torque
+//! from the actual rotor speeds (Eq. 6-8); the rotors' angular momentum
+//! (reaction torque when they speed up, gyroscopic coupling); flat ground; an
+//! external (disturbance) wrench in world or body frame.
+//!
+//! Time enters only as the fixed step: [`Plant::step`] advances by `dt`.
+
+use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
+use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS};
+
+/// Rigid-body and rotor state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Position of the centre of mass, world NED, m.
+    pub position: Vector3<f64>,
+    /// Attitude: rotation from body FRD to world NED.
+    pub attitude: UnitQuaternion<f64>,
+    /// Velocity, body FRD, m/s.
+    pub velocity: Vector3<f64>,
+    /// Angular velocity, body FRD, rad/s.
+    pub rates: Vector3<f64>,
+    /// Signed rotor speeds, rad/s (positive: thrust along the rotor axis).
+    pub rotor_speeds: RotorVector,
+}
+
+impl State {
+    /// At rest, level, on the ground below the NED origin (centre at the
+    /// vehicle's contact height), rotors stopped.
+    pub fn resting(vehicle: &Vehicle) -> State {
+        State::at_rest(Vector3::new(0.0, 0.0, -vehicle.spec().contact_height))
+    }
+
+    /// At rest and level at a position (world NED, m), rotors stopped.
+    pub fn at_rest(position: Vector3<f64>) -> State {
+        State {
+            position,
+            attitude: UnitQuaternion::identity(),
+            velocity: Vector3::zeros(),
+            rates: Vector3::zeros(),
+            rotor_speeds: RotorVector::zeros(),
+        }
+    }
+
+    /// Velocity in world NED, m/s.
+    pub fn velocity_ned(&self) -> Vector3<f64> {
+        self.attitude * self.velocity
+    }
+
+    fn pack(&self) -> Packed {
+        let mut x = Packed::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&self.position);
+        x.fixed_rows_mut::<4>(3).copy_from(&self.attitude.coords);
+        x.fixed_rows_mut::<3>(7).copy_from(&self.velocity);
+        x.fixed_rows_mut::<3>(10).copy_from(&self.rates);
+        x.fixed_rows_mut::<N_ROTORS>(13).copy_from(&self.rotor_speeds);
+        x
+    }
+
+    fn unpack(x: &Packed) -> State {
+        let q = Quaternion::from(x.fixed_rows::<4>(3).into_owned());
+        State {
+            position: x.fixed_rows::<3>(0).into_owned(),
+            attitude: UnitQuaternion::from_quaternion(q),
+            velocity: x.fixed_rows::<3>(7).into_owned(),
+            rates: x.fixed_rows::<3>(10).into_owned(),
+            rotor_speeds: x.fixed_rows::<N_ROTORS>(13).into_owned(),
+        }
+    }
+}
+
+/// The state as one vector for RK4: p(3), q(4: i, j, k, w), v(3), w(3), n(8).
+type Packed = SVector<f64, 21>;
+
+/// Integration and environment settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantConfig {
+    /// Fixed RK4 step, s.
+    pub dt: f64,
+    /// Gravity along world +z (down), m/s^2.
+    pub gravity: f64,
+    /// Whether the flat ground at altitude 0 exists.
+    pub ground: bool,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        PlantConfig {
+            dt: 0.001,
+            gravity: GRAVITY,
+            ground: true,
+        }
+    }
+}
+
+/// An external wrench on the body (disturbance, or the paper's ideal
+/// actuation): parts in body FRD and in world NED, added together.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalWrench {
+    /// Force, body FRD, N.
+    pub force_body: Vector3<f64>,
+    /// Torque about the centre of mass, body FRD, N m.
+    pub torque_body: Vector3<f64>,
+    /// Force, world NED, N.
+    pub force_world: Vector3<f64>,
+    /// Torque about the centre of mass, world NED, N m.
+    pub torque_world: Vector3<f64>,
+}
+
+/// Why a plant cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// The step is not a positive finite time.
+    #[error("the step dt must be positive and finite, got {0} s")]
+    BadStep(f64),
+    /// The initial state has a non-finite entry.
+    #[error("the initial state is not finite")]
+    NonFiniteState,
+    /// The vehicle starts below the ground.
+    #[error("the initial position is {0:.3} m below the ground contact")]
+    BelowGround(f64),
+}
+
+/// The simulated vehicle: state, motors, ground contact, external wrench.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    vehicle: Vehicle,
+    config: PlantConfig,
+    state: State,
+    steps: u64,
+    on_ground: bool,
+    failed: [bool; N_ROTORS],
+    external: ExternalWrench,
+    /// P_i x X_i per rotor, body FRD, m.
+    lever: [Vector3<f64>; N_ROTORS],
+}
+
+impl Plant {
+    /// A plant at `initial`; it rests on the ground if it starts there at rest.
+    pub fn new(vehicle: Vehicle, config: PlantConfig, initial: State) -> Result<Plant, PlantError> {
+        if !(config.dt > 0.0 && config.dt.is_finite()) {
+            return Err(PlantError::BadStep(config.dt));
+        }
+        if !initial.pack().iter().all(|v| v.is_finite()) {
+            return Err(PlantError::NonFiniteState);
+        }
+        let floor = -vehicle.spec().contact_height;
+        let depth = initial.position.z - floor;
+        if config.ground && depth > 1e-9 {
+            return Err(PlantError::BelowGround(depth));
+        }
+        let on_ground = config.ground
+            && depth > -1e-9
+            && initial.velocity.norm() < 1e-9
+            && initial.rates.norm() < 1e-9;
+        let lever = vehicle.rotors().each_ref().map(|r| r.position.cross(&r.axis));
+        Ok(Plant {
+            vehicle,
+            config,
+            state: initial,
+            steps: 0,
+            on_ground,
+            failed: [false; N_ROTORS],
+            external: ExternalWrench::default(),
+            lever,
+        })
+    }
+
+    /// The vehicle flown.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// Settings in force.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// Current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Simulation time, s (steps taken times dt).
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.config.dt
+    }
+
+    /// Whether the vehicle rests on the ground.
+    pub fn on_ground(&self) -> bool {
+        self.on_ground
+    }
+
+    /// Sets the external wrench, held until changed.
+    pub fn set_external(&mut self, wrench: ExternalWrench) {
+        self.external = wrench;
+    }
+
+    /// The external wrench in force.
+    pub fn external(&self) -> &ExternalWrench {
+        &self.external
+    }
+
+    /// Marks rotor `index` (0-based) failed (its motor gets no power and spins
+    /// down with the motor lag) or repaired. Out-of-range indices are ignored.
+    pub fn set_rotor_failed(&mut self, index: usize, failed: bool) {
+        if let Some(f) = self.failed.get_mut(index) {
+            *f = failed;
+        }
+    }
+
+    /// Which rotors have failed.
+    pub fn failed_rotors(&self) -> &[bool; N_ROTORS] {
+        &self.failed
+    }
+
+    /// Thrust of every rotor at the current speeds, N.
+    pub fn rotor_thrusts(&self) -> RotorVector {
+        self.vehicle.thrusts_for_speeds(&self.state.rotor_speeds)
+    }
+
+    /// Body wrench the rotors produce at the current speeds (thrust and drag
+    /// torque, not the reaction torque of accelerating rotors), body FRD.
+    pub fn rotor_wrench(&self) -> Wrench {
+        let (f, t) = self.rotor_forces(&self.state.rotor_speeds);
+        Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z)
+    }
+
+    /// Kinetic energy of the rigid body (translation and rotation), J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let s = &self.state;
+        0.5 * self.vehicle.mass() * s.velocity.norm_squared()
+            + 0.5 * s.rates.dot(&(self.vehicle.inertia() * s.rates))
+    }
+
+    /// Angular momentum of body and rotors about the centre, world NED, N m s.
+    pub fn angular_momentum_world(&self) -> Vector3<f64> {
+        let s = &self.state;
+        s.attitude * (self.vehicle.inertia() * s.rates + self.rotor_momentum(&s.rotor_speeds))
+    }
+
+    /// Advances one step `dt` with the rotor speed commands (rad/s, signed;
+    /// clipped to each propeller's limit, non-finite commands taken as 0).
+    pub fn step(&mut self, speed_commands: &RotorVector) {
+        let cmd = RotorVector::from_fn(|i, _| {
+            let max = self.vehicle.rotors()[i].propeller.max_speed();
+            let c = speed_commands[i];
+            if self.failed[i] || !c.is_finite() {
+                0.0
+            } else {
+                c.clamp(-max, max)
+            }
+        });
+        let h = self.config.dt;
+        let x0 = self.state.pack();
+        let k1 = self.derivative(&x0, &cmd);
+        let k2 = self.derivative(&(x0 + k1 * (h / 2.0)), &cmd);
+        let k3 = self.derivative(&(x0 + k2 * (h / 2.0)), &cmd);
+        let k4 = self.derivative(&(x0 + k3 * h), &cmd);
+        let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        let mut next = State::unpack(&x1);
+        if self.config.ground {
+            self.contact(&mut next);
+        }
+        self.state = next;
+        self.steps += 1;
+    }
+
+    /// Flat ground: a resting vehicle is held (no motion) until the net force
+    /// lifts it; a falling one stops at the contact height without bouncing.
+    fn contact(&mut self, next: &mut State) {
+        let floor = -self.vehicle.spec().contact_height;
+        if self.on_ground {
+            let s = &self.state;
+            let (f_rotor, _) = self.rotor_forces(&s.rotor_speeds);
+            let down = (s.attitude * (f_rotor + self.external.force_body)
+                + self.external.force_world)
+                .z
+                + self.vehicle.mass() * self.config.gravity;
+            if down >= 0.0 {
+                next.position = s.position;
+                next.attitude = s.attitude;
+                next.velocity = Vector3::zeros();
+                next.rates = Vector3::zeros();
+                return;
+            }
+            self.on_ground = false;
+        }
+        if next.position.z > floor {
+            next.position.z = floor;
+            next.velocity = Vector3::zeros();
+            next.rates = Vector3::zeros();
+            self.on_ground = true;
+        }
+    }
+
+    /// Rotor force and torque (thrust, its moment, drag torque), body FRD.
+    fn rotor_forces(&self, speeds: &RotorVector) -> (Vector3<f64>, Vector3<f64>) {
+        let rho = self.vehicle.air_density();
+        let drag = self.vehicle.spec().drag_torque;
+        let mut f = Vector3::zeros();
+        let mut t = Vector3::zeros();
+        for (i, r) in self.vehicle.rotors().iter().enumerate() {
+            let thrust = r.propeller.thrust(speeds[i], rho);
+            f += r.axis * thrust;
+            t += self.lever[i] * thrust;
+            if drag {
+                t -= r.axis * (r.spin.sign() * r.propeller.drag_torque(speeds[i], rho));
+            }
+        }
+        (f, t)
+    }
+
+    /// Angular momentum of the rotors relative to the body, body FRD.
+    fn rotor_momentum(&self, speeds: &RotorVector) -> Vector3<f64> {
+        let ir = self.vehicle.spec().rotor_inertia;
+        self.vehicle
+            .rotors()
+            .iter()
+            .zip(speeds.iter())
+            .fold(Vector3::zeros(), |h, (r, n)| h + r.axis * (r.spin.sign() * ir * n))
+    }
+
+    /// Time derivative of the packed state under constant speed commands.
+    fn derivative(&self, x: &Packed, cmd: &RotorVector) -> Packed {
+        let q_raw = Quaternion::from(x.fixed_rows::<4>(3).into_owned());
+        let q = UnitQuaternion::from_quaternion(q_raw);
+        let v: Vector3<f64> = x.fixed_rows::<3>(7).into_owned();
+        let w: Vector3<f64> = x.fixed_rows::<3>(10).into_owned();
+        let n: RotorVector = x.fixed_rows::<N_ROTORS>(13).into_owned();
+
+        let tau = self.vehicle.spec().motor_time_constant;
+        let n_dot = (cmd - n) / tau;
+
+        let m = self.vehicle.mass();
+        let j = self.vehicle.inertia();
+        let (f_rotor, t_rotor) = self.rotor_forces(&n);
+        let ext = &self.external;
+        let gravity = Vector3::new(0.0, 0.0, m * self.config.gravity);
+        let force = f_rotor + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
+        let torque = t_rotor + ext.torque_body + q.inverse_transform_vector(&ext.torque_world);
+
+        let h_rotor = self.rotor_momentum(&n);
+        let h_rotor_dot = self.rotor_momentum(&n_dot);
+        let w_dot = self.vehicle.inertia_inv() * (torque - w.cross(&(j * w + h_rotor)) - h_rotor_dot);
+        let v_dot = force / m - w.cross(&v);
+        let p_dot = q * v;
+        let q_dot = q_raw * Quaternion::from_imag(w) * 0.5;
+
+        let mut d = Packed::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&p_dot);
+        d.fixed_rows_mut::<4>(3).copy_from(&q_dot.coords);
+        d.fixed_rows_mut::<3>(7).copy_from(&v_dot);
+        d.fixed_rows_mut::<3>(10).copy_from(&w_dot);
+        d.fixed_rows_mut::<N_ROTORS>(13).copy_from(&n_dot);
+        d
+    }
+}
