@@ -6,6 +6,9 @@
 //! SI) is computed from the geometry. No I/O beyond reading the file the
 //! caller names; no global state.
 
+// `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod file;
 pub mod frame;
 pub mod propeller;

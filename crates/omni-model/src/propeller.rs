@@ -298,7 +298,13 @@ mod tests {
     fn bad_data_is_refused() {
         let mut p = apc_models()[0].clone();
         p.diameter = 0.0;
-        assert!(matches!(p.validate(), Err(PropellerError::NotPositive { field: "diameter", .. })));
+        assert!(matches!(
+            p.validate(),
+            Err(PropellerError::NotPositive {
+                field: "diameter",
+                ..
+            })
+        ));
         let mut p = apc_models()[0].clone();
         p.rpm_max = 500.0;
         assert_eq!(p.validate(), Err(PropellerError::BadRange(1000.0, 500.0)));

@@ -296,12 +296,12 @@ impl Vehicle {
                 }
                 y = effectiveness_matrix(&positions, &axes, &arms);
                 let (rank_d, singular) = rank(&y);
-                y_pinv = pseudo_inverse(&y)
-                    .filter(|_| rank_d == 6)
-                    .ok_or(ModelError::RankDeficient {
+                y_pinv = pseudo_inverse(&y).filter(|_| rank_d == 6).ok_or(
+                    ModelError::RankDeficient {
                         rank: rank_d,
                         singular,
-                    })?;
+                    },
+                )?;
             }
         }
         Ok(Vehicle {
@@ -368,11 +368,7 @@ impl Vehicle {
     /// Signed rotor speeds (rad/s) that give the thrusts (N), unclipped.
     pub fn speeds_for_thrusts(&self, thrusts: &RotorVector) -> RotorVector {
         let rho = self.spec.air_density;
-        RotorVector::from_fn(|i, _| {
-            self.rotors[i]
-                .propeller
-                .speed_for_thrust(thrusts[i], rho)
-        })
+        RotorVector::from_fn(|i, _| self.rotors[i].propeller.speed_for_thrust(thrusts[i], rho))
     }
 
     /// Signed rotor thrusts (N) at the speeds (rad/s).

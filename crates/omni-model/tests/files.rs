@@ -26,7 +26,12 @@ fn edited(find: &str, replace: &str, nth: usize) -> (String, usize) {
 
 fn fails(src: &str) -> (String, Option<usize>, String) {
     match Vehicle::from_toml(src, "test.toml") {
-        Err(FileError::Field { field, line, message, .. }) => (field, line, message),
+        Err(FileError::Field {
+            field,
+            line,
+            message,
+            ..
+        }) => (field, line, message),
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("accepted a bad file"),
     }
@@ -44,8 +49,13 @@ fn missing_field_is_named() {
     let (src, _) = edited("mass =", "", 1);
     let (field, _line, message) = fails(&src);
     assert!(message.contains("missing field `mass`"), "{message}");
-    assert!(field.contains("top level") || field.is_empty() || field == ".", "{field}");
-    let err = Vehicle::from_toml(&src, "test.toml").unwrap_err().to_string();
+    assert!(
+        field.contains("top level") || field.is_empty() || field == ".",
+        "{field}"
+    );
+    let err = Vehicle::from_toml(&src, "test.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("mass") && err.contains("test.toml"), "{err}");
 }
 
@@ -79,7 +89,10 @@ fn zero_axis_is_refused_with_its_rotor_and_line() {
     let (field, line, message) = fails(&src);
     assert_eq!(field, "rotors[3].axis");
     assert_eq!(line, Some(at));
-    assert!(message.contains("rotor 4") && message.contains("zero length"), "{message}");
+    assert!(
+        message.contains("rotor 4") && message.contains("zero length"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -110,7 +123,10 @@ fn rank_deficient_geometry_is_refused() {
     let (field, line, message) = fails(&src);
     assert_eq!(field, "rotors");
     assert!(line.is_some());
-    assert!(message.contains("rank") && message.contains("< 6"), "{message}");
+    assert!(
+        message.contains("rank") && message.contains("< 6"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -125,7 +141,10 @@ fn wrong_rotor_count_unknown_propeller_and_typos_are_refused() {
     let (field, line, message) = fails(&src2);
     assert_eq!(field, "rotors[5].propeller");
     assert_eq!(line, Some(at));
-    assert!(message.contains("apc9") && message.contains("apc2"), "{message}");
+    assert!(
+        message.contains("apc9") && message.contains("apc2"),
+        "{message}"
+    );
 
     let (src3, at) = edited("mass =", "mas = 3.0", 1);
     let (_, line, message) = fails(&src3);

@@ -43,7 +43,10 @@ fn eq10() -> SMatrix<f64, 8, 6> {
 /// The default vehicle's geometry back in the paper's frame, positions unit.
 fn paper_frame_unit_geometry() -> ([Vector3<f64>; 8], [Vector3<f64>; 8]) {
     let v = Vehicle::paper_default();
-    let p = v.rotors().each_ref().map(|r| Frame::ZUp.map(r.position).normalize());
+    let p = v
+        .rotors()
+        .each_ref()
+        .map(|r| Frame::ZUp.map(r.position).normalize());
     let x = v.rotors().each_ref().map(|r| Frame::ZUp.map(r.axis));
     (p, x)
 }
@@ -55,12 +58,22 @@ fn y_reproduces_eq9_entry_by_entry() {
     let diff = y - eq9();
     for r in 0..6 {
         for c in 0..8 {
-            assert!(diff[(r, c)].abs() < 1e-5, "Y[{r},{c}] = {} vs {}", y[(r, c)], eq9()[(r, c)]);
+            assert!(
+                diff[(r, c)].abs() < 1e-5,
+                "Y[{r},{c}] = {} vs {}",
+                y[(r, c)],
+                eq9()[(r, c)]
+            );
         }
     }
     // Y Y^T = (8/3) I, as the digest states.
     let yyt = y * y.transpose();
-    assert!((yyt - nalgebra::Matrix6::identity() * (8.0 / 3.0)).abs().max() < 1e-5);
+    assert!(
+        (yyt - nalgebra::Matrix6::identity() * (8.0 / 3.0))
+            .abs()
+            .max()
+            < 1e-5
+    );
 }
 
 #[test]
@@ -71,7 +84,12 @@ fn pseudo_inverse_reproduces_eq10_entry_by_entry() {
     let diff = pinv - eq10();
     for r in 0..8 {
         for c in 0..6 {
-            assert!(diff[(r, c)].abs() < 1e-5, "Y+[{r},{c}] = {} vs {}", pinv[(r, c)], eq10()[(r, c)]);
+            assert!(
+                diff[(r, c)].abs() < 1e-5,
+                "Y+[{r},{c}] = {} vs {}",
+                pinv[(r, c)],
+                eq10()[(r, c)]
+            );
         }
     }
     // And it is an inverse from the right.
@@ -99,7 +117,12 @@ fn geometry_matches_table1_normals_and_beam_length() {
         assert!((x.norm() - 1.0).abs() < 1e-12);
         let n = p + x * p.norm();
         for k in 0..3 {
-            assert!((n[k] - normals[i][k]).abs() < 2e-5, "rotor {} normal {k}: {}", i + 1, n[k]);
+            assert!(
+                (n[k] - normals[i][k]).abs() < 2e-5,
+                "rotor {} normal {k}: {}",
+                i + 1,
+                n[k]
+            );
         }
     }
 }
@@ -134,7 +157,12 @@ fn hover_thrusts_are_the_digests_637_newtons_with_the_paper_signs() {
     let t = v.pseudo_inverse() * v.hover_wrench(9.81);
     let signs = [1.0, -1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0];
     for i in 0..N_ROTORS {
-        assert!((t[i].abs() - 6.37).abs() < 0.01, "rotor {}: {}", i + 1, t[i]);
+        assert!(
+            (t[i].abs() - 6.37).abs() < 0.01,
+            "rotor {}: {}",
+            i + 1,
+            t[i]
+        );
         assert_eq!(t[i].signum(), signs[i], "rotor {}", i + 1);
     }
     assert!((v.effectiveness() * t - v.hover_wrench(9.81)).norm() < 1e-12);

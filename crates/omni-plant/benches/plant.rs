@@ -11,7 +11,10 @@ fn hovering() -> (Plant, omni_model::RotorVector) {
     let speeds = v.speeds_for_thrusts(&(v.pseudo_inverse() * v.hover_wrench(GRAVITY)));
     let mut s = State::at_rest(Vector3::new(0.0, 0.0, -2.0));
     s.rotor_speeds = speeds;
-    (Plant::new(v, PlantConfig::default(), s).expect("valid plant"), speeds)
+    (
+        Plant::new(v, PlantConfig::default(), s).expect("valid plant"),
+        speeds,
+    )
 }
 
 fn bench(c: &mut Criterion) {

@@ -8,6 +8,9 @@
 //!
 //! Time enters only as the fixed step: [`Plant::step`] advances by `dt`.
 
+// `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS};
 
@@ -55,7 +58,8 @@ impl State {
         x.fixed_rows_mut::<4>(3).copy_from(&self.attitude.coords);
         x.fixed_rows_mut::<3>(7).copy_from(&self.velocity);
         x.fixed_rows_mut::<3>(10).copy_from(&self.rates);
-        x.fixed_rows_mut::<N_ROTORS>(13).copy_from(&self.rotor_speeds);
+        x.fixed_rows_mut::<N_ROTORS>(13)
+            .copy_from(&self.rotor_speeds);
         x
     }
 
@@ -155,7 +159,10 @@ impl Plant {
             && depth > -1e-9
             && initial.velocity.norm() < 1e-9
             && initial.rates.norm() < 1e-9;
-        let lever = vehicle.rotors().each_ref().map(|r| r.position.cross(&r.axis));
+        let lever = vehicle
+            .rotors()
+            .each_ref()
+            .map(|r| r.position.cross(&r.axis));
         Ok(Plant {
             vehicle,
             config,
@@ -275,10 +282,9 @@ impl Plant {
         if self.on_ground {
             let s = &self.state;
             let (f_rotor, _) = self.rotor_forces(&s.rotor_speeds);
-            let down = (s.attitude * (f_rotor + self.external.force_body)
-                + self.external.force_world)
-                .z
-                + self.vehicle.mass() * self.config.gravity;
+            let down =
+                (s.attitude * (f_rotor + self.external.force_body) + self.external.force_world).z
+                    + self.vehicle.mass() * self.config.gravity;
             if down >= 0.0 {
                 next.position = s.position;
                 next.attitude = s.attitude;
@@ -320,7 +326,9 @@ impl Plant {
             .rotors()
             .iter()
             .zip(speeds.iter())
-            .fold(Vector3::zeros(), |h, (r, n)| h + r.axis * (r.spin.sign() * ir * n))
+            .fold(Vector3::zeros(), |h, (r, n)| {
+                h + r.axis * (r.spin.sign() * ir * n)
+            })
     }
 
     /// Time derivative of the packed state under constant speed commands.
@@ -339,12 +347,14 @@ impl Plant {
         let (f_rotor, t_rotor) = self.rotor_forces(&n);
         let ext = &self.external;
         let gravity = Vector3::new(0.0, 0.0, m * self.config.gravity);
-        let force = f_rotor + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
+        let force =
+            f_rotor + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
         let torque = t_rotor + ext.torque_body + q.inverse_transform_vector(&ext.torque_world);
 
         let h_rotor = self.rotor_momentum(&n);
         let h_rotor_dot = self.rotor_momentum(&n_dot);
-        let w_dot = self.vehicle.inertia_inv() * (torque - w.cross(&(j * w + h_rotor)) - h_rotor_dot);
+        let w_dot =
+            self.vehicle.inertia_inv() * (torque - w.cross(&(j * w + h_rotor)) - h_rotor_dot);
         let v_dot = force / m - w.cross(&v);
         let p_dot = q * v;
         let q_dot = q_raw * Quaternion::from_imag(w) * 0.5;

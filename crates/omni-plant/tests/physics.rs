@@ -40,7 +40,11 @@ fn free_fall_matches_closed_form() {
     let g = Vector3::new(0.0, 0.0, GRAVITY);
     let p = p0 + v0_world * t + g * (0.5 * t * t);
     let vel = v0_world + g * t;
-    assert!((plant.state().position - p).norm() < 1e-9, "{}", plant.state().position - p);
+    assert!(
+        (plant.state().position - p).norm() < 1e-9,
+        "{}",
+        plant.state().position - p
+    );
     assert!((plant.state().velocity_ned() - vel).norm() < 1e-9);
     assert!(plant.state().rates.norm() < 1e-12);
 }
@@ -64,11 +68,24 @@ fn constant_body_force_on_a_spinning_body_matches_closed_form() {
     let t = plant.time();
     let k = f / (m * w * w);
     let p = Vector3::new(k * (1.0 - (w * t).cos()), k * (w * t - (w * t).sin()), 0.0);
-    let vel = Vector3::new(f / (m * w) * (w * t).sin(), f / (m * w) * (1.0 - (w * t).cos()), 0.0);
-    assert!((plant.state().position - p).norm() < 1e-9, "{}", plant.state().position - p);
+    let vel = Vector3::new(
+        f / (m * w) * (w * t).sin(),
+        f / (m * w) * (1.0 - (w * t).cos()),
+        0.0,
+    );
+    assert!(
+        (plant.state().position - p).norm() < 1e-9,
+        "{}",
+        plant.state().position - p
+    );
     assert!((plant.state().velocity_ned() - vel).norm() < 1e-9);
     let yaw = plant.state().attitude.euler_angles().2;
-    assert!((yaw - (w * t + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-9);
+    assert!(
+        (yaw - (w * t + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            + std::f64::consts::PI)
+            .abs()
+            < 1e-9
+    );
 }
 
 #[test]
@@ -107,8 +124,16 @@ fn torque_free_tumbling_conserves_energy_and_momentum_for_60_s() {
         worst_rate_change = worst_rate_change.max((plant.state().rates - s.rates).norm());
         let e = plant.kinetic_energy();
         let h = plant.angular_momentum_world();
-        assert!(((e - e0) / e0).abs() < 1e-6, "energy drift {}", (e - e0) / e0);
-        assert!((h - h0).norm() / h0.norm() < 1e-6, "momentum drift {}", (h - h0).norm() / h0.norm());
+        assert!(
+            ((e - e0) / e0).abs() < 1e-6,
+            "energy drift {}",
+            (e - e0) / e0
+        );
+        assert!(
+            (h - h0).norm() / h0.norm() < 1e-6,
+            "momentum drift {}",
+            (h - h0).norm() / h0.norm()
+        );
         assert!((plant.state().attitude.coords.norm() - 1.0).abs() < 1e-12);
     }
     assert!(worst_rate_change > 1.0, "the body really tumbled");
@@ -122,11 +147,16 @@ fn busy_flight(dt: f64) -> State {
     s.rates = Vector3::new(0.5, -1.0, 2.0);
     s.velocity = Vector3::new(1.0, 0.5, -2.0);
     s.rotor_speeds = RotorVector::from_fn(|i, _| if i % 2 == 0 { 1500.0 } else { -1800.0 });
-    let config = PlantConfig { dt, ..PlantConfig::default() };
+    let config = PlantConfig {
+        dt,
+        ..PlantConfig::default()
+    };
     let mut plant = Plant::new(v, config, s).unwrap();
     // Commands keep each rotor's sense: the thrust curve has kinks at the ends
     // of the propeller data (1000 rpm) that a smooth-order test must avoid.
-    let cmd = RotorVector::from_fn(|i, _| 2500.0 * (1.0 + 0.1 * i as f64) * if i % 2 == 0 { 1.0 } else { -1.0 });
+    let cmd = RotorVector::from_fn(|i, _| {
+        2500.0 * (1.0 + 0.1 * i as f64) * if i % 2 == 0 { 1.0 } else { -1.0 }
+    });
     run(&mut plant, 1.0, &cmd);
     *plant.state()
 }
@@ -164,7 +194,11 @@ fn pseudo_inverse_hover_thrusts_hold_the_default_vehicle_still() {
     let mut plant = Plant::new(v, PlantConfig::default(), s).unwrap();
     run(&mut plant, 10.0, &speeds);
     let st = plant.state();
-    println!("drift {:.3e} m, {:.3e} rad", (st.position - p0).norm(), st.attitude.angle());
+    println!(
+        "drift {:.3e} m, {:.3e} rad",
+        (st.position - p0).norm(),
+        st.attitude.angle()
+    );
     assert!((st.position - p0).norm() < 1e-6);
     assert!(st.attitude.angle() < 1e-6);
     assert!(st.rates.norm() < 1e-6 && st.velocity.norm() < 1e-6);
@@ -177,12 +211,24 @@ fn motor_speed_follows_a_first_order_lag_and_its_limit() {
     let tau = v.spec().motor_time_constant;
     let max = v.rotors()[0].propeller.max_speed();
     let mut plant = Plant::new(v, free_space(0.0005), State::at_rest(Vector3::zeros())).unwrap();
-    let cmd = RotorVector::from_fn(|i, _| if i == 0 { 2000.0 } else if i == 1 { -3.0 * max } else { 0.0 });
+    let cmd = RotorVector::from_fn(|i, _| {
+        if i == 0 {
+            2000.0
+        } else if i == 1 {
+            -3.0 * max
+        } else {
+            0.0
+        }
+    });
     run(&mut plant, tau, &cmd);
     let n = plant.state().rotor_speeds;
     let lag = 1.0 - (-1.0_f64).exp();
     assert!((n[0] - 2000.0 * lag).abs() < 1e-6 * 2000.0, "{}", n[0]);
-    assert!((n[1] + max * lag).abs() < 1e-6 * max, "clipped to the limit: {}", n[1]);
+    assert!(
+        (n[1] + max * lag).abs() < 1e-6 * max,
+        "clipped to the limit: {}",
+        n[1]
+    );
     run(&mut plant, 20.0 * tau, &cmd);
     assert!((plant.state().rotor_speeds[1] + max).abs() < 1e-3);
     assert!(plant.state().rotor_speeds[1] >= -max);
@@ -204,7 +250,10 @@ fn a_rotor_speeding_up_twists_the_body_the_other_way() {
     let dn = plant.state().rotor_speeds[2];
     let expected = -(j_inv * axis) * (spin * ir * dn);
     let got = plant.state().rates;
-    assert!((got - expected).norm() < 1e-3 * expected.norm(), "{got} vs {expected}");
+    assert!(
+        (got - expected).norm() < 1e-3 * expected.norm(),
+        "{got} vs {expected}"
+    );
     // Total angular momentum stays zero while thrust is negligible.
     assert!(plant.angular_momentum_world().norm() < 1e-4 * ir * dn);
 }
@@ -245,9 +294,15 @@ fn disturbance_in_world_frame_ignores_attitude_and_body_frame_follows_it() {
     s.attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
     let f = Vector3::new(6.0, 0.0, 0.0);
     let mut world = Plant::new(v.clone(), free_space(0.001), s).unwrap();
-    world.set_external(ExternalWrench { force_world: f, ..Default::default() });
+    world.set_external(ExternalWrench {
+        force_world: f,
+        ..Default::default()
+    });
     let mut body = Plant::new(v, free_space(0.001), s).unwrap();
-    body.set_external(ExternalWrench { force_body: f, ..Default::default() });
+    body.set_external(ExternalWrench {
+        force_body: f,
+        ..Default::default()
+    });
     run(&mut world, 1.0, &RotorVector::zeros());
     run(&mut body, 1.0, &RotorVector::zeros());
     // 1 s at f/m = 2 m/s^2: 1 m along north for the world force, along east
@@ -268,12 +323,17 @@ fn a_failed_rotor_spins_down_and_bad_setups_are_refused() {
     run(&mut plant, 0.5, &cmd);
     let n = plant.state().rotor_speeds;
     assert!(n[4].abs() < 2000.0 * 1e-9_f64.max((-25.0_f64).exp() * 1.01));
-    assert!((0..N_ROTORS).filter(|&i| i != 4).all(|i| (n[i] - 2000.0).abs() < 1e-9));
+    assert!((0..N_ROTORS)
+        .filter(|&i| i != 4)
+        .all(|i| (n[i] - 2000.0).abs() < 1e-9));
     // NaN commands never reach the rotors.
     plant.step(&RotorVector::repeat(f64::NAN));
     assert!(plant.state().rotor_speeds.iter().all(|x| x.is_finite()));
 
-    let bad = PlantConfig { dt: 0.0, ..PlantConfig::default() };
+    let bad = PlantConfig {
+        dt: 0.0,
+        ..PlantConfig::default()
+    };
     assert!(Plant::new(v.clone(), bad, State::resting(&v)).is_err());
     let below = State::at_rest(Vector3::new(0.0, 0.0, 1.0));
     assert!(Plant::new(v.clone(), PlantConfig::default(), below).is_err());

@@ -1,0 +1,514 @@
+//! Headless scenarios: a list of stages, each held for its duration, plus
+//! timed events, flown on the plant without network or wall clock.
+//!
+//! A scenario file declares its frame (`ned`, or the paper's `zup`); every
+//! vector and angle in it, and every CSV column out of it, is in that frame.
+//! Stage kinds: `wrench` (an open-loop body wrench, the paper's mode). Event
+//! kinds: `disturbance` (an external wrench starts, replaces the previous one,
+//! or stops when zero), `rotor_failure` and `rotor_repair` (1-based rotor).
+
+use std::path::Path;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use omni_model::file::{model_error, parse_toml, spec_from_toml, vec3};
+use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS, RPM};
+use omni_plant::{ExternalWrench, Plant, PlantConfig, State};
+use serde::Deserialize;
+
+/// How an open-loop wrench stage acts on the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Actuation {
+    /// Through the rotors: the pseudo-inverse gives thrusts, then speeds,
+    /// which the motors follow with their lag and limits.
+    #[default]
+    Rotors,
+    /// Applied to the rigid body directly, as the paper's simulation does;
+    /// rotors stay still and the CSV's rotor columns show the Eq. 13
+    /// allocation of the wrench.
+    Ideal,
+}
+
+/// What a stage holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StageKind {
+    /// An open-loop body wrench, body FRD, N and N m.
+    Wrench(Wrench),
+}
+
+/// One stage: a name, a duration and what it holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    /// Display name.
+    pub name: String,
+    /// Number of plant steps the stage lasts.
+    pub steps: u64,
+    /// What is held.
+    pub kind: StageKind,
+}
+
+/// What a timed event does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventKind {
+    /// Sets the external disturbance wrench (zero stops it).
+    Disturbance(ExternalWrench),
+    /// Rotor (0-based) fails.
+    RotorFailure(usize),
+    /// Rotor (0-based) works again.
+    RotorRepair(usize),
+}
+
+/// An event at a step index.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Step before which it takes effect (time = step * dt).
+    pub step: u64,
+    /// What it does.
+    pub kind: EventKind,
+}
+
+/// A validated scenario, internally in NED/FRD.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// Frame of the file and of the CSV.
+    pub frame: Frame,
+    /// Plant settings.
+    pub plant: PlantConfig,
+    /// Steps between CSV rows.
+    pub log_every: u64,
+    /// How wrench stages act.
+    pub actuation: Actuation,
+    /// The vehicle flown.
+    pub vehicle: Vehicle,
+    /// Initial state (NED/FRD).
+    pub initial: State,
+    /// Stages in order.
+    pub stages: Vec<Stage>,
+    /// Events sorted by step.
+    pub events: Vec<Event>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawOverrides {
+    mass: Option<Finite>,
+    inertia: Option<[[Finite; 3]; 3]>,
+    motor_time_constant: Option<Finite>,
+    rotor_inertia: Option<Finite>,
+    contact_height: Option<Finite>,
+    drag_torque: Option<bool>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    position: Option<[Finite; 3]>,
+    attitude: Option<[Finite; 3]>,
+    velocity: Option<[Finite; 3]>,
+    rates: Option<[Finite; 3]>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawWrench {
+    #[serde(default)]
+    force: Option<[Finite; 3]>,
+    #[serde(default)]
+    torque: Option<[Finite; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStage {
+    name: Option<String>,
+    duration: Finite,
+    wrench: Option<RawWrench>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+enum WrenchFrame {
+    World,
+    Body,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDisturbance {
+    frame: WrenchFrame,
+    #[serde(flatten)]
+    wrench: RawWrench,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEvent {
+    t: Finite,
+    disturbance: Option<RawDisturbance>,
+    rotor_failure: Option<usize>,
+    rotor_repair: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    #[serde(default)]
+    description: Option<String>,
+    #[serde(default)]
+    frame: Frame,
+    dt: Option<Finite>,
+    log_interval: Option<Finite>,
+    gravity: Option<Finite>,
+    #[serde(default)]
+    wrench_actuation: Actuation,
+    vehicle: Option<String>,
+    #[serde(default)]
+    vehicle_overrides: RawOverrides,
+    #[serde(default)]
+    initial: RawInitial,
+    stages: Vec<RawStage>,
+    #[serde(default)]
+    events: Vec<RawEvent>,
+}
+
+fn triple(v: Option<[Finite; 3]>) -> Vector3<f64> {
+    v.map_or_else(Vector3::zeros, vec3)
+}
+
+impl Scenario {
+    /// Reads a scenario file; a relative `vehicle` path is taken from its folder.
+    pub fn from_file(path: &Path) -> Result<Scenario, FileError> {
+        let src = std::fs::read_to_string(path).map_err(|source| FileError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Scenario::from_toml(&src, &path.display().to_string(), path.parent())
+    }
+
+    /// Parses and validates a scenario's text; `origin` names it in errors.
+    pub fn from_toml(src: &str, origin: &str, dir: Option<&Path>) -> Result<Scenario, FileError> {
+        let raw: RawScenario = parse_toml(src, origin)?;
+        let err = |field: &str, msg: String| FileError::at(origin, src, field, msg);
+        let frame = raw.frame;
+        let _ = raw.description;
+
+        let mut spec = match &raw.vehicle {
+            None => Vehicle::paper_default().spec().clone(),
+            Some(file) => {
+                let path = dir.map_or_else(|| Path::new(file).to_path_buf(), |d| d.join(file));
+                let vsrc = std::fs::read_to_string(&path)
+                    .map_err(|e| err("vehicle", format!("cannot read {}: {e}", path.display())))?;
+                let vorigin = path.display().to_string();
+                let spec = spec_from_toml(&vsrc, &vorigin)?;
+                Vehicle::new(spec.clone()).map_err(|e| model_error(&vorigin, &vsrc, &e))?;
+                spec
+            }
+        };
+        let o = &raw.vehicle_overrides;
+        if let Some(m) = o.mass {
+            spec.mass = m.0;
+        }
+        if let Some(j) = o.inertia {
+            let j = nalgebra::Matrix3::from_fn(|r, c| j[r][c].0);
+            let c = nalgebra::Matrix3::from_diagonal(&frame.map(Vector3::new(1.0, 1.0, 1.0)));
+            spec.inertia = c * j * c;
+        }
+        if let Some(t) = o.motor_time_constant {
+            spec.motor_time_constant = t.0;
+        }
+        if let Some(r) = o.rotor_inertia {
+            spec.rotor_inertia = r.0;
+        }
+        if let Some(h) = o.contact_height {
+            spec.contact_height = h.0;
+        }
+        if let Some(d) = o.drag_torque {
+            spec.drag_torque = d;
+        }
+        let vehicle = Vehicle::new(spec).map_err(|e| {
+            err(
+                &format!("vehicle_overrides.{}", e.field()),
+                format!("the overridden vehicle is invalid: {e}"),
+            )
+        })?;
+
+        let dt = raw.dt.map_or(0.001, |d| d.0);
+        if !(dt > 0.0) {
+            return Err(err("dt", format!("must be positive, got {dt}")));
+        }
+        let steps_of = |field: &str, seconds: f64| -> Result<u64, FileError> {
+            let n = (seconds / dt).round();
+            if !(seconds >= 0.0) || (n * dt - seconds).abs() > 1e-9 * seconds.max(1.0) {
+                return Err(err(
+                    field,
+                    format!("must be a non-negative multiple of dt = {dt} s, got {seconds}"),
+                ));
+            }
+            Ok(n as u64)
+        };
+        let log_every = steps_of("log_interval", raw.log_interval.map_or(0.01, |l| l.0))?;
+        if log_every == 0 {
+            return Err(err("log_interval", "must be at least one step".into()));
+        }
+        let plant = PlantConfig {
+            dt,
+            gravity: raw.gravity.map_or(GRAVITY, |g| g.0),
+            ground: true,
+        };
+
+        let i = &raw.initial;
+        let [r, p, y] = {
+            let a = triple(i.attitude);
+            frame.map_euler([a.x, a.y, a.z])
+        };
+        let initial = State {
+            position: match i.position {
+                Some(p) => frame.map(vec3(p)),
+                None => State::resting(&vehicle).position,
+            },
+            attitude: UnitQuaternion::from_euler_angles(r, p, y),
+            velocity: frame.map(triple(i.velocity)),
+            rates: frame.map(triple(i.rates)),
+            rotor_speeds: RotorVector::zeros(),
+        };
+        Plant::new(vehicle.clone(), plant, initial)
+            .map_err(|e| err("initial.position", e.to_string()))?;
+
+        if raw.stages.is_empty() {
+            return Err(err("stages", "a scenario needs at least one stage".into()));
+        }
+        let mut stages = Vec::with_capacity(raw.stages.len());
+        for (k, s) in raw.stages.iter().enumerate() {
+            let steps = steps_of(&format!("stages[{k}].duration"), s.duration.0)?;
+            let kind =
+                match &s.wrench {
+                    Some(w) => {
+                        let f = frame.map(triple(w.force));
+                        let t = frame.map(triple(w.torque));
+                        StageKind::Wrench(Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z))
+                    }
+                    None => return Err(err(
+                        &format!("stages[{k}]"),
+                        "a stage needs what to hold: `wrench = {{ force = [..], torque = [..] }}`"
+                            .into(),
+                    )),
+                };
+            stages.push(Stage {
+                name: s.name.clone().unwrap_or_else(|| format!("stage {}", k + 1)),
+                steps,
+                kind,
+            });
+        }
+
+        let mut events = Vec::with_capacity(raw.events.len());
+        for (k, e) in raw.events.iter().enumerate() {
+            let step = steps_of(&format!("events[{k}].t"), e.t.0)?;
+            let rotor = |field: &str, n: usize| -> Result<usize, FileError> {
+                if (1..=N_ROTORS).contains(&n) {
+                    Ok(n - 1)
+                } else {
+                    Err(err(
+                        &format!("events[{k}].{field}"),
+                        format!("rotors are numbered 1 to {N_ROTORS}, got {n}"),
+                    ))
+                }
+            };
+            let kinds = [
+                e.disturbance.as_ref().map(|d| {
+                    let f = frame.map(triple(d.wrench.force));
+                    let t = frame.map(triple(d.wrench.torque));
+                    Ok(EventKind::Disturbance(match d.frame {
+                        WrenchFrame::Body => ExternalWrench {
+                            force_body: f,
+                            torque_body: t,
+                            ..Default::default()
+                        },
+                        WrenchFrame::World => ExternalWrench {
+                            force_world: f,
+                            torque_world: t,
+                            ..Default::default()
+                        },
+                    }))
+                }),
+                e.rotor_failure
+                    .map(|n| rotor("rotor_failure", n).map(EventKind::RotorFailure)),
+                e.rotor_repair
+                    .map(|n| rotor("rotor_repair", n).map(EventKind::RotorRepair)),
+            ];
+            let mut given = kinds.into_iter().flatten();
+            let (Some(kind), None) = (given.next(), given.next()) else {
+                return Err(err(
+                    &format!("events[{k}]"),
+                    "an event needs exactly one of `disturbance`, `rotor_failure`, `rotor_repair`"
+                        .into(),
+                ));
+            };
+            events.push(Event { step, kind: kind? });
+        }
+        events.sort_by_key(|e| e.step);
+
+        Ok(Scenario {
+            name: raw.name.unwrap_or_else(|| "scenario".into()),
+            frame,
+            plant,
+            log_every,
+            actuation: raw.wrench_actuation,
+            vehicle,
+            initial,
+            stages,
+            events,
+        })
+    }
+
+    /// Total number of steps over all stages.
+    pub fn total_steps(&self) -> u64 {
+        self.stages.iter().map(|s| s.steps).sum()
+    }
+}
+
+/// One CSV row, in the scenario's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    /// Simulation time, s.
+    pub t: f64,
+    /// Position, m.
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw (ZYX Euler), rad, unwrapped.
+    pub rpy: [f64; 3],
+    /// Body velocity u, v, w, m/s.
+    pub velocity: [f64; 3],
+    /// Body rates p, q, r, rad/s.
+    pub rates: [f64; 3],
+    /// Rotor thrusts, N (signed along each axis).
+    pub thrust: [f64; N_ROTORS],
+    /// Rotor speeds, rpm (signed).
+    pub rpm: [f64; N_ROTORS],
+}
+
+/// The CSV header matching [`Row::csv`].
+pub fn csv_header() -> String {
+    let mut h = String::from("t,px,py,pz,roll,pitch,yaw,u,v,w,p,q,r");
+    for i in 1..=N_ROTORS {
+        h += &format!(",f{i}");
+    }
+    for i in 1..=N_ROTORS {
+        h += &format!(",n{i}");
+    }
+    h
+}
+
+impl Row {
+    /// The row as CSV (shortest round-trip decimal of every value).
+    pub fn csv(&self) -> String {
+        let mut values = vec![self.t];
+        values.extend(self.position);
+        values.extend(self.rpy);
+        values.extend(self.velocity);
+        values.extend(self.rates);
+        values.extend(self.thrust);
+        values.extend(self.rpm);
+        values
+            .iter()
+            .map(|v| (v + 0.0).to_string()) // + 0.0 turns -0 into 0
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+}
+
+/// Continuous Euler angles: each new wrapped angle is moved by whole turns
+/// to lie within half a turn of the previous unwrapped one.
+#[derive(Debug, Clone, Copy)]
+struct Unwrap([f64; 3]);
+
+impl Unwrap {
+    fn next(&mut self, wrapped: [f64; 3]) -> [f64; 3] {
+        let tau = 2.0 * std::f64::consts::PI;
+        for (prev, w) in self.0.iter_mut().zip(wrapped) {
+            *prev = w + tau * ((*prev - w) / tau).round();
+        }
+        self.0
+    }
+}
+
+/// Flies a scenario, calling `sink` for every logged row (t = 0, every
+/// `log_every` steps, and each stage's end). Returns the final plant.
+pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
+    let s = scenario;
+    let mut plant = match Plant::new(s.vehicle.clone(), s.plant, s.initial) {
+        Ok(p) => p,
+        Err(e) => unreachable!("validated at load: {e}"),
+    };
+    let frame = s.frame;
+    let euler = |q: &UnitQuaternion<f64>| {
+        let (r, p, y) = q.euler_angles();
+        frame.map_euler([r, p, y])
+    };
+    let mut unwrap = Unwrap(euler(&s.initial.attitude));
+    let mut disturbance = ExternalWrench::default();
+    let mut events = s.events.iter().peekable();
+    let mut step: u64 = 0;
+
+    let row = |plant: &Plant, rpy: [f64; 3], thrust: RotorVector, speeds: RotorVector| {
+        let st = plant.state();
+        Row {
+            t: plant.time(),
+            position: frame.map(st.position).into(),
+            rpy,
+            velocity: frame.map(st.velocity).into(),
+            rates: frame.map(st.rates).into(),
+            thrust: thrust.into(),
+            rpm: (speeds / RPM).into(),
+        }
+    };
+
+    for stage in &s.stages {
+        let StageKind::Wrench(w) = stage.kind;
+        let allocated = s.vehicle.pseudo_inverse() * w;
+        let (commands, shown) = match s.actuation {
+            Actuation::Rotors => (s.vehicle.speeds_for_thrusts(&allocated), None),
+            Actuation::Ideal => (
+                RotorVector::zeros(),
+                Some((allocated, s.vehicle.speeds_for_thrusts(&allocated))),
+            ),
+        };
+        let columns = |plant: &Plant| match shown {
+            Some(t) => t,
+            None => (plant.rotor_thrusts(), plant.state().rotor_speeds),
+        };
+        let stage_start = step;
+        let apply = |plant: &mut Plant, disturbance: &ExternalWrench| {
+            let mut ext = *disturbance;
+            if s.actuation == Actuation::Ideal {
+                ext.force_body += w.fixed_rows::<3>(0);
+                ext.torque_body += w.fixed_rows::<3>(3);
+            }
+            plant.set_external(ext);
+        };
+        apply(&mut plant, &disturbance);
+        if step == 0 {
+            let (t, n) = columns(&plant);
+            sink(&row(&plant, unwrap.0, t, n));
+        }
+        while step < stage_start + stage.steps {
+            while let Some(e) = events.next_if(|e| e.step <= step) {
+                match e.kind {
+                    EventKind::Disturbance(d) => disturbance = d,
+                    EventKind::RotorFailure(i) => plant.set_rotor_failed(i, true),
+                    EventKind::RotorRepair(i) => plant.set_rotor_failed(i, false),
+                }
+                apply(&mut plant, &disturbance);
+            }
+            plant.step(&commands);
+            step += 1;
+            let rpy = unwrap.next(euler(&plant.state().attitude));
+            if step.is_multiple_of(s.log_every) || step == stage_start + stage.steps {
+                let (t, n) = columns(&plant);
+                sink(&row(&plant, rpy, t, n));
+            }
+        }
+    }
+    plant
+}
