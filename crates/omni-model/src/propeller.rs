@@ -207,6 +207,106 @@ impl Propeller {
     }
 }
 
+/// Thrust to speed for several rotors at once: the same exact inverse as
+/// [`Propeller::speed_for_thrust`], written branch-free with a fixed number
+/// of Newton steps so that the rotors go in lockstep
+/// and the compiler can vectorise them. Agrees with the safeguarded scalar
+/// inverse to 1e-12 (tested).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedInverse<const N: usize> {
+    /// 1 / (rho D^4), 1/(kg m).
+    inv_k: [f64; N],
+    /// Reverse thrust ratio.
+    reverse: [f64; N],
+    /// 1 / a, and sqrt(a / C_T) at the two ends of the range.
+    inv_a: [f64; N],
+    scale0: [f64; N],
+    scale1: [f64; N],
+    /// C_T = a + b n (rev/s) inside the range.
+    a: [f64; N],
+    b: [f64; N],
+    /// T/k at the ends of the range.
+    q0: [f64; N],
+    q1: [f64; N],
+    /// Speed limit, rad/s.
+    max: [f64; N],
+    /// Newton steps: 2 reach rounding when C_T varies by under 10 %.
+    steps: usize,
+}
+
+impl<const N: usize> SpeedInverse<N> {
+    /// Precomputes the inverse for N propellers at air density rho (kg/m^3).
+    pub fn new(props: [&Propeller; N], rho: f64) -> Self {
+        let f = |g: &dyn Fn(&Propeller) -> f64| std::array::from_fn(|i| g(props[i]));
+        SpeedInverse {
+            inv_k: f(&|p| 1.0 / (rho * p.diameter.powi(4))),
+            reverse: f(&|p| p.reverse_ct_ratio),
+            inv_a: f(&|p| 1.0 / p.ct_line().0),
+            scale0: f(&|p| (p.ct_line().0 / p.ct[0]).sqrt()),
+            scale1: f(&|p| (p.ct_line().0 / p.ct[1]).sqrt()),
+            a: f(&|p| p.ct_line().0),
+            b: f(&|p| p.ct_line().1),
+            q0: f(&|p| p.ct[0] * (p.rpm_min / 60.0).powi(2)),
+            q1: f(&|p| p.ct[1] * (p.rpm_max / 60.0).powi(2)),
+            max: f(&|p| p.max_speed()),
+            steps: if props
+                .iter()
+                .all(|p| (p.ct[1] - p.ct[0]).abs() < 0.1 * p.ct[0].min(p.ct[1]))
+            {
+                2
+            } else {
+                8
+            },
+        }
+    }
+
+    /// Signed speeds (rad/s) for signed thrusts (N), unclipped.
+    #[inline]
+    pub fn speeds(&self, thrust: &[f64; N]) -> [f64; N] {
+        if self.steps == 2 {
+            self.speeds_with::<2>(thrust)
+        } else {
+            self.speeds_with::<8>(thrust)
+        }
+    }
+
+    #[inline(always)]
+    fn speeds_with<const STEPS: usize>(&self, thrust: &[f64; N]) -> [f64; N] {
+        std::array::from_fn(|i| {
+            let t = thrust[i];
+            let mag = if t >= 0.0 { t } else { -t / self.reverse[i] };
+            let q = mag * self.inv_k[i];
+            let (a, b) = (self.a[i], self.b[i]);
+            // The speed if C_T were a; below the range C_T = ct0, above it
+            // ct1, each a fixed factor away.
+            let root = (q * self.inv_a[i]).sqrt();
+            let low = root * self.scale0[i];
+            let high = root * self.scale1[i];
+            // Inside, C_T = a + b n: n = root / sqrt(1 + x), x = b n / a,
+            // to second order in x (C_T varies by a few per cent), then Newton.
+            let x = b * self.inv_a[i] * root;
+            let mut n = root * (1.0 - 0.5 * x + 0.625 * x * x);
+            for _ in 0..STEPS {
+                let f = (a + b * n) * n * n - q;
+                n -= f / (n * (2.0 * a + 3.0 * b * n));
+            }
+            let n = if q <= self.q0[i] {
+                low
+            } else if q >= self.q1[i] {
+                high
+            } else {
+                n
+            };
+            2.0 * std::f64::consts::PI * n.copysign(t)
+        })
+    }
+
+    /// Speed limits, rad/s.
+    pub fn max_speeds(&self) -> &[f64; N] {
+        &self.max
+    }
+}
+
 /// Linear interpolation of `v` between x0 and x1, held constant outside.
 fn lerp_clamped(v: [f64; 2], x0: f64, x1: f64, x: f64) -> f64 {
     let s = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
@@ -278,6 +378,37 @@ mod tests {
                         assert_eq!(t.signum(), w.signum(), "thrust has the sign of speed");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn batched_inverse_agrees_with_the_safeguarded_one() {
+        let mut models = apc_models();
+        models[2].reverse_ct_ratio = 0.75;
+        // And a made-up one whose C_T falls by a fifth over its range.
+        let mut falling = models[1].clone();
+        falling.ct = [0.08, 0.064];
+        falling.validate().unwrap();
+        let props = [&models[0], &models[1], &models[2], &falling];
+        let inv = SpeedInverse::new(props, RHO);
+        for k in -500..=500 {
+            let thrust: [f64; 4] = std::array::from_fn(|i| {
+                let (lo, hi) = props[i].thrust_limits(RHO);
+                let x = f64::from(k) / 400.0; // beyond the limits too
+                if x >= 0.0 { x * hi } else { -x * lo }
+            });
+            let fast = inv.speeds(&thrust);
+            for i in 0..4 {
+                let slow = props[i].speed_for_thrust(thrust[i], RHO);
+                assert!(
+                    (fast[i] - slow).abs() <= 1e-12 * props[i].max_speed(),
+                    "{} at {} N: {} vs {}",
+                    props[i].name,
+                    thrust[i],
+                    fast[i],
+                    slow
+                );
             }
         }
     }

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use crate::propeller::{Propeller, PropellerError};
+use crate::propeller::{Propeller, PropellerError, SpeedInverse};
 
 /// Number of rotors: the paper's octorotor. Fixed so that the core can use
 /// fixed-size matrices; a vehicle file with another count is refused.
@@ -167,6 +167,7 @@ pub struct Vehicle {
     drag_arms: RotorVector,
     y: Effectiveness,
     y_pinv: AllocationMatrix,
+    inverse: SpeedInverse<N_ROTORS>,
 }
 
 /// Y from geometry: column i is [X_i ; P_i x X_i + yaw_arm_i X_i], body frame.
@@ -304,7 +305,9 @@ impl Vehicle {
                 )?;
             }
         }
+        let inverse = SpeedInverse::new(rotors.each_ref().map(|r| &r.propeller), rho);
         Ok(Vehicle {
+            inverse,
             spec,
             rotors,
             inertia_inv,
@@ -367,8 +370,12 @@ impl Vehicle {
 
     /// Signed rotor speeds (rad/s) that give the thrusts (N), unclipped.
     pub fn speeds_for_thrusts(&self, thrusts: &RotorVector) -> RotorVector {
-        let rho = self.spec.air_density;
-        RotorVector::from_fn(|i, _| self.rotors[i].propeller.speed_for_thrust(thrusts[i], rho))
+        RotorVector::from(self.inverse.speeds(&(*thrusts).into()))
+    }
+
+    /// Speed limit of each rotor, rad/s.
+    pub fn max_speeds(&self) -> RotorVector {
+        RotorVector::from(*self.inverse.max_speeds())
     }
 
     /// Signed rotor thrusts (N) at the speeds (rad/s).

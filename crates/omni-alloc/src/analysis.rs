@@ -1,0 +1,1 @@
+//! What the vehicle can do: filled in below.
