@@ -4,8 +4,12 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use firmware_sim::plot;
 use firmware_sim::scenario::{self, Scenario};
+use omni_alloc::{analysis, Allocator, Method, Weights};
+use omni_model::{Vehicle, Wrench, GRAVITY, RPM};
+use serde_json::json;
 
 #[derive(Parser)]
 #[command(
@@ -28,12 +32,236 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Allocate one body wrench (FRD, N and N m) to rotor thrusts and speeds.
+    Alloc {
+        /// Demanded wrench FX,FY,FZ,TX,TY,TZ (body FRD; z is down, so hover is 0,0,-mg,0,0,0).
+        #[arg(long, value_parser = six_numbers, allow_hyphen_values = true)]
+        wrench: [f64; 6],
+        /// Vehicle file (TOML); the embedded paper vehicle if not given.
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+        /// Allocation method.
+        #[arg(long, value_enum, default_value_t = MethodArg::Qp)]
+        method: MethodArg,
+        /// Per-axis weights of the squared wrench error W1..W6 (QP only).
+        #[arg(long, value_parser = six_numbers)]
+        weights: Option<[f64; 6]>,
+        /// Print JSON: {"method","thrust_n","rpm","achieved","saturated"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// What the vehicle can do: largest pure forces and torques, hover, failures.
+    Analyze {
+        /// Vehicle file (TOML); the embedded paper vehicle if not given.
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Draw the largest pure force over the sphere of directions as a PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
 }
 
-fn main() -> anyhow::Result<()> {
-    match Cli::parse().command {
-        Command::Sim { scenario, out } => sim(&scenario, &out),
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    /// Constrained QP (Clarabel), exact.
+    Qp,
+    /// Pseudo-inverse, clipped to the rotor bounds.
+    Pinv,
+}
+
+fn six_numbers(s: &str) -> Result<[f64; 6], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|v: Vec<f64>| format!("expected 6 comma-separated numbers, got {}", v.len()))
+}
+
+fn load_vehicle(path: &Option<PathBuf>) -> anyhow::Result<Vehicle> {
+    Ok(match path {
+        Some(p) => Vehicle::from_file(p)?,
+        None => Vehicle::paper_default(),
+    })
+}
+
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse().command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("omni-sitl: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
+}
+
+fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Sim { scenario, out } => sim(&scenario, &out),
+        Command::Alloc {
+            wrench,
+            vehicle,
+            method,
+            weights,
+            json,
+        } => alloc(wrench, &vehicle, method, weights, json),
+        Command::Analyze {
+            vehicle,
+            json,
+            plot,
+        } => analyze(&vehicle, json, plot.as_deref()),
+    }
+}
+
+fn alloc(
+    wrench: [f64; 6],
+    vehicle: &Option<PathBuf>,
+    method: MethodArg,
+    weights: Option<[f64; 6]>,
+    as_json: bool,
+) -> anyhow::Result<()> {
+    let v = load_vehicle(vehicle)?;
+    let method = match method {
+        MethodArg::Qp => Method::Qp,
+        MethodArg::Pinv => Method::Pinv,
+    };
+    let mut a = Allocator::new(&v, method);
+    if let Some(w) = weights {
+        a.set_weights(Weights::from(w))?;
+    }
+    let r = a.allocate(&Wrench::from(wrench))?;
+    let rpm: Vec<f64> = (r.speed / RPM).iter().copied().collect();
+    if as_json {
+        let out = json!({
+            "method": method.name(),
+            "thrust_n": r.thrust.as_slice(),
+            "rpm": rpm,
+            "achieved": r.achieved.as_slice(),
+            "saturated": r.saturated,
+        });
+        println!("{out}");
+    } else {
+        println!("method {}  saturated {}", method.name(), r.saturated);
+        for (i, (t, n)) in r.thrust.iter().zip(&rpm).enumerate() {
+            println!("  rotor {}: {t:9.4} N  {n:9.1} rpm", i + 1);
+        }
+        let f = |x: &[f64]| {
+            x.iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        println!("  demanded [{}]", f(&wrench));
+        println!("  achieved [{}]", f(r.achieved.as_slice()));
+    }
+    Ok(())
+}
+
+fn analyze(
+    vehicle: &Option<PathBuf>,
+    as_json: bool,
+    plot_to: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let v = load_vehicle(vehicle)?;
+    let c = analysis::analyze(&v, 2000)?;
+    let f = &c.max_force;
+    if as_json {
+        let out = json!({
+            "max_force_n": {
+                "+x": f.axes[0], "-x": f.axes[1], "+y": f.axes[2], "-y": f.axes[3],
+                "+z": f.axes[4], "-z": f.axes[5], "min_any": f.min_any, "max_any": f.max_any,
+            },
+            "max_torque_nm": { "x": c.max_torque[0], "y": c.max_torque[1], "z": c.max_torque[2] },
+            "hover": { "rpm": c.hover.rpm, "margin": c.hover.margin, "feasible": c.hover.feasible },
+            "hover_any_attitude": c.hover_any_attitude,
+            "failures": c.failures.iter().map(|x| json!({
+                "failed": x.failed, "hover_feasible": x.hover_feasible, "rank": x.rank,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{out}");
+    } else {
+        let weight = v.mass() * GRAVITY;
+        println!(
+            "{}: {:.2} kg, weight {:.2} N",
+            v.spec().name,
+            v.mass(),
+            weight
+        );
+        println!(
+            "largest pure force (N, body FRD): +x {:.2} -x {:.2} +y {:.2} -y {:.2} +z {:.2} -z {:.2}",
+            f.axes[0], f.axes[1], f.axes[2], f.axes[3], f.axes[4], f.axes[5]
+        );
+        println!(
+            "  weakest direction {:.2} N along ({:.3}, {:.3}, {:.3}); strongest {:.2} N",
+            f.min_any, f.min_dir.x, f.min_dir.y, f.min_dir.z, f.max_any
+        );
+        println!(
+            "largest pure torque (N m): x {:.3} y {:.3} z {:.3}",
+            c.max_torque[0], c.max_torque[1], c.max_torque[2]
+        );
+        match c.hover.refusal(&v) {
+            None => println!(
+                "hover: feasible, {:.0} rpm, speed margin {:.1} %",
+                c.hover.rpm.iter().map(|r| r.abs()).fold(0.0, f64::max),
+                100.0 * c.hover.margin
+            ),
+            Some(why) => println!("hover: NOT FEASIBLE: {why}"),
+        }
+        println!(
+            "hover at any attitude: {}",
+            if c.hover_any_attitude { "yes" } else { "no" }
+        );
+        let bad: Vec<String> = c
+            .failures
+            .iter()
+            .filter(|x| !x.hover_feasible)
+            .map(|x| format!("{:?}", x.failed))
+            .collect();
+        println!(
+            "failures: {} cases; hover lost with {}",
+            c.failures.len(),
+            if bad.is_empty() {
+                "none".to_string()
+            } else {
+                bad.join(" ")
+            }
+        );
+    }
+    if let Some(path) = plot_to {
+        let (rows, cols) = (60, 120);
+        let alloc = Allocator::new(&v, Method::Qp);
+        let (lo, hi) = alloc.bounds();
+        let mut lp = analysis::PureWrenchLp::new(
+            v.effectiveness(),
+            &lo,
+            &hi,
+            alloc.failed(),
+            analysis::Pure::Force,
+        )?;
+        let mut values = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for k in 0..cols {
+                values.push(lp.max_along(&plot::direction(r, k, rows, cols))?);
+            }
+        }
+        let map = plot::ForceMap {
+            values,
+            cols,
+            rows,
+            weakest: f.min_dir,
+            weight: v.mass() * GRAVITY,
+            min_any: f.min_any,
+            max_any: f.max_any,
+        };
+        plot::write_png(&map, path)?;
+        if !as_json {
+            println!("plot: {}", path.display());
+        }
+    }
+    Ok(())
 }
 
 fn sim(path: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {

@@ -3,6 +3,7 @@
 //! Problem (lexicographic, thrusts u in N):
 //!   1. minimise f1(u) = 1/2 (Y u - w)^T W (Y u - w) over lo <= u <= hi;
 //!   2. among all minimisers of 1, minimise 1/2 |u|^2.
+//!
 //! Failed rotors have lo = hi = 0. The achieved wrench Y u* is unique (f1 is
 //! strictly convex in Y u), and so is u* (|u|^2 is strictly convex).
 //!
@@ -96,7 +97,12 @@ impl<'a> Problem<'a> {
 
     /// The first KKT violation of u under the active set, or None if u is the
     /// exact optimum (to the relative tolerance `tol`).
-    pub fn violation(&self, u: &RotorVector, sets: &[Bound; N_ROTORS], tol: f64) -> Option<Violation> {
+    pub fn violation(
+        &self,
+        u: &RotorVector,
+        sets: &[Bound; N_ROTORS],
+        tol: f64,
+    ) -> Option<Violation> {
         let span = (self.hi - self.lo).amax().max(1.0);
         // Primal feasibility of the free thrusts.
         let mut worst: Option<(f64, Violation)> = None;

@@ -188,6 +188,11 @@ impl Allocator {
         &self.failed
     }
 
+    /// Thrusts of the pseudo-inverse over the working rotors, unclipped, N.
+    pub fn pseudo_inverse_thrust(&self, demand: &Wrench) -> RotorVector {
+        self.pinv * demand
+    }
+
     /// Whether the working rotors can still produce every wrench direction.
     pub fn full_rank(&self) -> bool {
         self.full_rank
@@ -231,7 +236,7 @@ impl Allocator {
         let (lo, hi) = (&self.lo, &self.hi);
         // Rounding may leave a polished thrust 1e-13 N past its bound, and a
         // failed rotor's pseudo-inverse row is zero only to rounding.
-        let thrust = thrust.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
+        let thrust = thrust.zip_zip_map(lo, hi, |v, l, h| v.clamp(l, h));
         let tol = 1e-9 * (hi - lo).amax().max(1.0);
         let saturated = (0..N_ROTORS)
             .any(|i| !self.failed[i] && (thrust[i] >= hi[i] - tol || thrust[i] <= lo[i] + tol));
@@ -249,7 +254,12 @@ impl Allocator {
         }
     }
 
-    fn solve(&mut self, demand: &Wrench, lo: &RotorVector, hi: &RotorVector) -> Result<RotorVector, AllocError> {
+    fn solve(
+        &mut self,
+        demand: &Wrench,
+        lo: &RotorVector,
+        hi: &RotorVector,
+    ) -> Result<RotorVector, AllocError> {
         if self.qp.is_none() {
             self.qp = Some(qp::Qp::new(&self.y, &self.weights, lo, hi, &self.failed)?);
         }
@@ -268,9 +278,10 @@ impl Allocator {
             None => None,
         };
         let clipped = (self.pinv * demand).zip_zip_map(lo, hi, |v, l, h| v.clamp(l, h));
-        let starts = from_solver
-            .into_iter()
-            .chain([problem.sets_of(&clipped, 1e-12), fixed_or_free(&self.failed)]);
+        let starts = from_solver.into_iter().chain([
+            problem.sets_of(&clipped, 1e-12),
+            fixed_or_free(&self.failed),
+        ]);
         for start in starts {
             if let Some((u, _)) = problem.solve_from(start, 64) {
                 return Ok(u);

@@ -98,14 +98,21 @@ impl Qp {
         failed: &[bool; N_ROTORS],
     ) -> Result<[Bound; N_ROTORS], AllocError> {
         for (q, row) in self.q.iter_mut().zip(&self.ytw) {
-            *q = -row.iter().zip(demand.iter()).map(|(a, b)| a * b).sum::<f64>();
+            *q = -row
+                .iter()
+                .zip(demand.iter())
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
         }
         self.solver
             .update_q(&self.q)
             .map_err(|e| AllocError::Solver(format!("update: {e}")))?;
         self.solver.solve();
         let sol = &self.solver.solution;
-        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        if !matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
             return Err(AllocError::Solver(format!("status {:?}", sol.status)));
         }
         let n = self.index.len();

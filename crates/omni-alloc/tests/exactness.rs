@@ -53,7 +53,10 @@ fn vehicle() -> Vehicle {
 fn wrench() -> impl Strategy<Value = Wrench> {
     // Mostly attainable demands around hover, and demands far outside (up to
     // 10 times the largest force and torque the rotors can give).
-    (prop::array::uniform6(-1.0f64..1.0), prop_oneof![Just(0.3), Just(1.0), Just(3.0), Just(10.0)])
+    (
+        prop::array::uniform6(-1.0f64..1.0),
+        prop_oneof![Just(0.3), Just(1.0), Just(3.0), Just(10.0)],
+    )
         .prop_map(|(d, scale)| {
             Wrench::new(
                 d[0] * 40.0 * scale,
@@ -136,8 +139,15 @@ fn saturating_demands_use_the_solver_and_stay_in_bounds() {
     let mut pinv = Allocator::new(&v, Method::Pinv);
     let b = pinv.allocate(&w).unwrap();
     assert!(b.saturated && !b.solved);
-    let werr = |x: &Wrench| (x - w).component_mul(&default_weights().map(f64::sqrt)).norm();
-    assert!(werr(&a.achieved) < werr(&b.achieved), "the QP tracks better than clipping");
+    let werr = |x: &Wrench| {
+        (x - w)
+            .component_mul(&default_weights().map(f64::sqrt))
+            .norm()
+    };
+    assert!(
+        werr(&a.achieved) < werr(&b.achieved),
+        "the QP tracks better than clipping"
+    );
 }
 
 #[test]
@@ -153,7 +163,11 @@ fn any_single_or_double_failure_still_hovers_and_failed_rotors_stay_at_zero() {
             assert_eq!(a.thrust[i], 0.0);
             assert_eq!(a.thrust[j], 0.0);
             let miss = (a.achieved - w).norm();
-            println!("failed {:?}: hover miss {miss:.2e}, full rank {}", (i + 1, j + 1), alloc.full_rank());
+            println!(
+                "failed {:?}: hover miss {miss:.2e}, full rank {}",
+                (i + 1, j + 1),
+                alloc.full_rank()
+            );
         }
     }
     // Single failures: the other seven span all axes and hover exactly.

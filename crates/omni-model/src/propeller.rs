@@ -396,7 +396,11 @@ mod tests {
             let thrust: [f64; 4] = std::array::from_fn(|i| {
                 let (lo, hi) = props[i].thrust_limits(RHO);
                 let x = f64::from(k) / 400.0; // beyond the limits too
-                if x >= 0.0 { x * hi } else { -x * lo }
+                if x >= 0.0 {
+                    x * hi
+                } else {
+                    -x * lo
+                }
             });
             let fast = inv.speeds(&thrust);
             for i in 0..4 {

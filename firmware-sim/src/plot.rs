@@ -1,0 +1,259 @@
+//! A PNG map of the largest pure force over the sphere of body directions
+//! (equirectangular: azimuth across, elevation up), drawn without a plotting
+//! library: a colour map, a colour bar, and labels in a 3x5 pixel font.
+
+use std::io::BufWriter;
+use std::path::Path;
+
+use anyhow::Context;
+use nalgebra::Vector3;
+
+/// Force (N) on an azimuth x elevation grid, row 0 at the top (elevation +90).
+pub struct ForceMap {
+    /// Values, `rows` x `cols`, N.
+    pub values: Vec<f64>,
+    /// Number of azimuth columns (-180..180 degrees).
+    pub cols: usize,
+    /// Number of elevation rows (+90..-90 degrees).
+    pub rows: usize,
+    /// The weakest direction, to mark (unit, body FRD).
+    pub weakest: Vector3<f64>,
+    /// The vehicle's weight, N, drawn as a tick on the colour bar.
+    pub weight: f64,
+    /// The LP's weakest and strongest pure force (refined beyond the grid), N.
+    pub min_any: f64,
+    /// See `min_any`.
+    pub max_any: f64,
+}
+
+/// Unit body FRD direction at grid cell (row, col): elevation positive up
+/// (-z), azimuth from forward (+x) towards right (+y).
+pub fn direction(row: usize, col: usize, rows: usize, cols: usize) -> Vector3<f64> {
+    let el = std::f64::consts::FRAC_PI_2 - std::f64::consts::PI * (row as f64 + 0.5) / rows as f64;
+    let az = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (col as f64 + 0.5) / cols as f64;
+    Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), -el.sin())
+}
+
+const W: usize = 900;
+const H: usize = 470;
+const MAP_X: usize = 70;
+const MAP_Y: usize = 60;
+const MAP_W: usize = 720;
+const MAP_H: usize = 360;
+
+struct Canvas {
+    px: Vec<[u8; 3]>,
+}
+
+impl Canvas {
+    fn set(&mut self, x: usize, y: usize, c: [u8; 3]) {
+        if x < W && y < H {
+            self.px[y * W + x] = c;
+        }
+    }
+
+    fn rect(&mut self, x: usize, y: usize, w: usize, h: usize, c: [u8; 3]) {
+        for j in y..y + h {
+            for i in x..x + w {
+                self.set(i, j, c);
+            }
+        }
+    }
+
+    /// Text in the 3x5 font, `scale` pixels per dot, top-left at (x, y).
+    fn text(&mut self, x: usize, y: usize, s: &str, scale: usize) {
+        for (k, ch) in s.chars().enumerate() {
+            let g = glyph(ch.to_ascii_uppercase());
+            for row in 0..5 {
+                for col in 0..3 {
+                    if g >> (14 - (row * 3 + col)) & 1 == 1 {
+                        self.rect(
+                            x + (k * 4 + col) * scale,
+                            y + row * scale,
+                            scale,
+                            scale,
+                            [20, 20, 20],
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Viridis, interpolated between eight anchors; t in 0..1.
+fn viridis(t: f64) -> [u8; 3] {
+    const A: [[f64; 3]; 8] = [
+        [68.0, 1.0, 84.0],
+        [70.0, 50.0, 127.0],
+        [54.0, 92.0, 141.0],
+        [39.0, 127.0, 142.0],
+        [31.0, 161.0, 135.0],
+        [74.0, 194.0, 109.0],
+        [159.0, 218.0, 58.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let x = t.clamp(0.0, 1.0) * 7.0;
+    let i = (x.floor() as usize).min(6);
+    let f = x - i as f64;
+    std::array::from_fn(|c| (A[i][c] + f * (A[i + 1][c] - A[i][c])).round() as u8)
+}
+
+/// Writes the map as a PNG.
+pub fn write_png(map: &ForceMap, path: &Path) -> anyhow::Result<()> {
+    let mut cv = Canvas {
+        px: vec![[255, 255, 255]; W * H],
+    };
+    let lo = map.values.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = map.values.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let norm = |v: f64| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+    for y in 0..MAP_H {
+        for x in 0..MAP_W {
+            let r = y * map.rows / MAP_H;
+            let c = x * map.cols / MAP_W;
+            cv.set(
+                MAP_X + x,
+                MAP_Y + y,
+                viridis(norm(map.values[r * map.cols + c])),
+            );
+        }
+    }
+    // Grid every 45 degrees, and a cross on the weakest direction.
+    for k in 0..=8 {
+        let x = MAP_X + k * (MAP_W - 1) / 8;
+        for y in (MAP_Y..MAP_Y + MAP_H).step_by(3) {
+            cv.set(x, y, [255, 255, 255]);
+        }
+        let label = format!("{}", -180 + 45 * k as i32);
+        cv.text(
+            x.saturating_sub(label.len() * 4),
+            MAP_Y + MAP_H + 8,
+            &label,
+            2,
+        );
+    }
+    for k in 0..=4 {
+        let y = MAP_Y + k * (MAP_H - 1) / 4;
+        for x in (MAP_X..MAP_X + MAP_W).step_by(3) {
+            cv.set(x, y, [255, 255, 255]);
+        }
+        let label = format!("{}", 90 - 45 * k as i32);
+        cv.text(MAP_X - 12 - label.len() * 8, y.saturating_sub(5), &label, 2);
+    }
+    let d = map.weakest;
+    let el = (-d.z).clamp(-1.0, 1.0).asin();
+    let az = d.y.atan2(d.x);
+    let wx = MAP_X
+        + ((az + std::f64::consts::PI) / (2.0 * std::f64::consts::PI) * MAP_W as f64) as usize;
+    let wy =
+        MAP_Y + ((std::f64::consts::FRAC_PI_2 - el) / std::f64::consts::PI * MAP_H as f64) as usize;
+    for k in 0..15 {
+        cv.rect(
+            (wx + k).saturating_sub(7),
+            wy.saturating_sub(1),
+            1,
+            3,
+            [255, 60, 60],
+        );
+        cv.rect(
+            wx.saturating_sub(1),
+            (wy + k).saturating_sub(7),
+            3,
+            1,
+            [255, 60, 60],
+        );
+    }
+    // Colour bar with its range and the weight.
+    let (bx, bw) = (MAP_X + MAP_W + 25, 22);
+    for y in 0..MAP_H {
+        let t = 1.0 - y as f64 / (MAP_H - 1) as f64;
+        cv.rect(bx, MAP_Y + y, bw, 1, viridis(t));
+    }
+    cv.text(bx - 4, MAP_Y - 16, &format!("{hi:.1}"), 2);
+    cv.text(bx - 4, MAP_Y + MAP_H + 8, &format!("{lo:.1}"), 2);
+    if map.weight > lo && map.weight < hi {
+        let y = MAP_Y + ((1.0 - norm(map.weight)) * (MAP_H - 1) as f64) as usize;
+        cv.rect(bx - 6, y, bw + 12, 2, [220, 30, 30]);
+        cv.text(bx + bw + 8, y.saturating_sub(4), "MG", 2);
+    }
+    cv.text(
+        MAP_X,
+        14,
+        "LARGEST PURE FORCE (N) BY BODY DIRECTION (FRD)",
+        3,
+    );
+    cv.text(
+        MAP_X,
+        36,
+        &format!(
+            "WEAKEST {:.2} N (X)   STRONGEST {:.2} N   WEIGHT {:.2} N",
+            map.min_any, map.max_any, map.weight
+        ),
+        2,
+    );
+    cv.text(
+        MAP_X + MAP_W / 2 - 150,
+        MAP_Y + MAP_H + 30,
+        "AZIMUTH (DEG, 0 FORWARD, 90 RIGHT)",
+        2,
+    );
+    cv.text(8, MAP_Y - 16, "EL (DEG)", 2);
+
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut enc = png::Encoder::new(BufWriter::new(file), W as u32, H as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header()?;
+    let data: Vec<u8> = cv.px.iter().flatten().copied().collect();
+    writer.write_image_data(&data)?;
+    Ok(())
+}
+
+/// 3x5 glyphs, 15 bits row by row from the top left.
+fn glyph(c: char) -> u16 {
+    let rows: [u8; 5] = match c {
+        '0' => [7, 5, 5, 5, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 7, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '5' | 'S' => [7, 4, 7, 1, 7],
+        '6' => [7, 4, 7, 5, 7],
+        '7' => [7, 1, 1, 1, 1],
+        '8' => [7, 5, 7, 5, 7],
+        '9' => [7, 5, 7, 1, 7],
+        '.' => [0, 0, 0, 0, 2],
+        ',' => [0, 0, 0, 2, 4],
+        '-' => [0, 0, 7, 0, 0],
+        '+' => [0, 2, 7, 2, 0],
+        '(' => [2, 4, 4, 4, 2],
+        ')' => [2, 1, 1, 1, 2],
+        ':' => [0, 2, 0, 2, 0],
+        'A' => [2, 5, 7, 5, 5],
+        'B' => [6, 5, 6, 5, 6],
+        'C' => [7, 4, 4, 4, 7],
+        'D' => [6, 5, 5, 5, 6],
+        'E' => [7, 4, 7, 4, 7],
+        'F' => [7, 4, 7, 4, 4],
+        'G' => [7, 4, 5, 5, 7],
+        'H' => [5, 5, 7, 5, 5],
+        'I' => [7, 2, 2, 2, 7],
+        'K' => [5, 5, 6, 5, 5],
+        'L' => [4, 4, 4, 4, 7],
+        'M' => [5, 7, 7, 5, 5],
+        'N' => [6, 5, 5, 5, 5],
+        'O' => [7, 5, 5, 5, 7],
+        'P' => [7, 5, 7, 4, 4],
+        'R' => [6, 5, 6, 5, 5],
+        'T' => [7, 2, 2, 2, 2],
+        'U' => [5, 5, 5, 5, 7],
+        'V' => [5, 5, 5, 5, 2],
+        'W' => [5, 5, 7, 7, 5],
+        'X' => [5, 5, 2, 5, 5],
+        'Y' => [5, 5, 2, 2, 2],
+        'Z' => [7, 1, 2, 4, 7],
+        _ => [0, 0, 0, 0, 0],
+    };
+    rows.iter().fold(0u16, |acc, r| (acc << 3) | u16::from(*r))
+}
