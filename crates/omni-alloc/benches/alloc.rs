@@ -8,6 +8,15 @@ use omni_model::{Vehicle, Wrench, GRAVITY};
 fn bench(c: &mut Criterion) {
     let v = Vehicle::paper_default();
     let hover = v.hover_wrench(GRAVITY);
+    let thrust = v.pseudo_inverse() * hover;
+    // The parts of the fast path: the pseudo-inverse product, and the exact
+    // thrust-to-speed inverse of all eight rotors.
+    c.bench_function("pinv_product", |b| {
+        b.iter(|| v.pseudo_inverse() * black_box(hover))
+    });
+    c.bench_function("thrust_to_speed_8_rotors", |b| {
+        b.iter(|| v.speeds_for_thrusts(black_box(&thrust)))
+    });
     let mut qp = Allocator::new(&v, Method::Qp);
     c.bench_function("alloc_fast_path_hover", |b| {
         b.iter(|| qp.allocate(black_box(&hover)))

@@ -216,8 +216,8 @@ impl Propeller {
 pub struct SpeedInverse<const N: usize> {
     /// 1 / (rho D^4), 1/(kg m).
     inv_k: [f64; N],
-    /// Reverse thrust ratio.
-    reverse: [f64; N],
+    /// 1 / reverse thrust ratio.
+    inv_reverse: [f64; N],
     /// 1 / a, and sqrt(a / C_T) at the two ends of the range.
     inv_a: [f64; N],
     scale0: [f64; N],
@@ -240,7 +240,7 @@ impl<const N: usize> SpeedInverse<N> {
         let f = |g: &dyn Fn(&Propeller) -> f64| std::array::from_fn(|i| g(props[i]));
         SpeedInverse {
             inv_k: f(&|p| 1.0 / (rho * p.diameter.powi(4))),
-            reverse: f(&|p| p.reverse_ct_ratio),
+            inv_reverse: f(&|p| 1.0 / p.reverse_ct_ratio),
             inv_a: f(&|p| 1.0 / p.ct_line().0),
             scale0: f(&|p| (p.ct_line().0 / p.ct[0]).sqrt()),
             scale1: f(&|p| (p.ct_line().0 / p.ct[1]).sqrt()),
@@ -270,35 +270,50 @@ impl<const N: usize> SpeedInverse<N> {
         }
     }
 
+    /// One pass per step over all rotors (structure of arrays), so that
+    /// each pass is a plain loop the compiler turns into packed SIMD.
     #[inline(always)]
     fn speeds_with<const STEPS: usize>(&self, thrust: &[f64; N]) -> [f64; N] {
-        std::array::from_fn(|i| {
+        let mut q = [0.0; N];
+        for i in 0..N {
             let t = thrust[i];
-            let mag = if t >= 0.0 { t } else { -t / self.reverse[i] };
-            let q = mag * self.inv_k[i];
-            let (a, b) = (self.a[i], self.b[i]);
-            // The speed if C_T were a; below the range C_T = ct0, above it
-            // ct1, each a fixed factor away.
-            let root = (q * self.inv_a[i]).sqrt();
-            let low = root * self.scale0[i];
-            let high = root * self.scale1[i];
-            // Inside, C_T = a + b n: n = root / sqrt(1 + x), x = b n / a,
-            // to second order in x (C_T varies by a few per cent), then Newton.
-            let x = b * self.inv_a[i] * root;
-            let mut n = root * (1.0 - 0.5 * x + 0.625 * x * x);
-            for _ in 0..STEPS {
-                let f = (a + b * n) * n * n - q;
-                n -= f / (n * (2.0 * a + 3.0 * b * n));
+            let mag = if t >= 0.0 { t } else { -t * self.inv_reverse[i] };
+            q[i] = mag * self.inv_k[i];
+        }
+        // The speed if C_T were a; below the range C_T = ct0, above it ct1,
+        // each a fixed factor away.
+        let mut root = [0.0; N];
+        for i in 0..N {
+            root[i] = (q[i] * self.inv_a[i]).sqrt();
+        }
+        // Inside, C_T = a + b n: n = root / sqrt(1 + x), x = b n / a, to
+        // second order in x (C_T varies by a few per cent), then Newton.
+        let mut n = [0.0; N];
+        for i in 0..N {
+            let x = self.b[i] * self.inv_a[i] * root[i];
+            n[i] = root[i] * (1.0 - 0.5 * x + 0.625 * x * x);
+        }
+        for _ in 0..STEPS {
+            for i in 0..N {
+                let (a, b, m) = (self.a[i], self.b[i], n[i]);
+                let f = (a + b * m) * m * m - q[i];
+                n[i] = m - f / (m * (2.0 * a + 3.0 * b * m));
             }
-            let n = if q <= self.q0[i] {
+        }
+        let mut out = [0.0; N];
+        for i in 0..N {
+            let low = root[i] * self.scale0[i];
+            let high = root[i] * self.scale1[i];
+            let v = if q[i] <= self.q0[i] {
                 low
-            } else if q >= self.q1[i] {
+            } else if q[i] >= self.q1[i] {
                 high
             } else {
-                n
+                n[i]
             };
-            2.0 * std::f64::consts::PI * n.copysign(t)
-        })
+            out[i] = 2.0 * std::f64::consts::PI * v.copysign(thrust[i]);
+        }
+        out
     }
 
     /// Speed limits, rad/s.

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The main job on a fresh machine: build omni-sitl, fly the paper's Table 3
+# scenario headless on the embedded default vehicle, draw the paper's
+# Figures 2-11, and analyse what the vehicle can do (with its force map).
+# Output goes to ./out (or the folder given as $1).
+set -euo pipefail
+cd "$(dirname "$0")"
+out=${1:-out}
+mkdir -p "$out"
+cargo build --release --bin omni-sitl
+python=$(scripts/venv.sh)
+bin=target/release/omni-sitl
+
+echo "== the paper's open-loop simulation (Table 3) =="
+"$bin" sim scenarios/paper-table3.toml --out "$out/paper-table3.csv"
+"$python" gcs-scripts/plot_sim.py "$out/paper-table3.csv" \
+  --scenario scenarios/paper-table3.toml --out "$out/paper-table3"
+
+echo "== hover allocation of the default vehicle (body FRD, z down) =="
+"$bin" alloc --wrench 0,0,-29.41995,0,0,0
+
+echo "== what the vehicle can do =="
+"$bin" analyze --plot "$out/force-sphere.png"
+echo "done: figures in $out/paper-table3/, force map in $out/force-sphere.png"

@@ -1,0 +1,111 @@
+"""System tests: `omni-sitl alloc` and `omni-sitl analyze` as a user calls them.
+
+Checks the JSON contract of design.md (keys and shapes), the physics a user
+would check by hand (hover thrust per rotor, the APC model 1 refusal), and
+bad input (a clear error, a non-zero exit, nothing printed as a result).
+"""
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+from test_sim_plot import REPO, sitl_binary
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+WEIGHT = 3.0 * 9.80665
+
+
+def sitl(*args, timeout=60):
+    """Run omni-sitl with arguments; return the completed process."""
+    return subprocess.run([str(sitl_binary()), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, cwd=REPO)
+
+
+def alloc_json(*args):
+    proc = sitl("alloc", *args, "--json")
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_alloc_hover_json_contract_and_values():
+    out = alloc_json("--wrench", f"0,0,{-WEIGHT},0,0,0")
+    assert set(out) == {"method", "thrust_n", "rpm", "achieved", "saturated"}
+    assert out["method"] == "qp"
+    assert len(out["thrust_n"]) == 8 and len(out["rpm"]) == 8 and len(out["achieved"]) == 6
+    assert out["saturated"] is False
+    # The digest: 6.37 N per rotor, rotors 1, 4, 5, 8 along their axes, the rest reversed.
+    signs = [1, -1, -1, 1, 1, -1, -1, 1]
+    for f, n, s in zip(out["thrust_n"], out["rpm"], signs):
+        assert abs(abs(f) - 6.37) < 0.01 and math.copysign(1, f) == s
+        assert math.copysign(1, n) == s and 22_000 < abs(n) < 23_500
+    for got, want in zip(out["achieved"], [0, 0, -WEIGHT, 0, 0, 0]):
+        assert abs(got - want) < 1e-9
+
+
+def test_alloc_saturating_demand_qp_beats_clipping():
+    wrench = f"0,0,{-WEIGHT},12,0,0"
+    qp = alloc_json("--wrench", wrench)
+    pinv = alloc_json("--wrench", wrench, "--method", "pinv")
+    assert qp["saturated"] and pinv["saturated"] and pinv["method"] == "pinv"
+    want = [0, 0, -WEIGHT, 12, 0, 0]
+    err = lambda a: math.dist(a["achieved"], want)
+    assert err(qp) < 1e-6 < err(pinv), (err(qp), err(pinv))
+    assert max(abs(f) for f in qp["thrust_n"]) <= 15.41
+
+
+def test_alloc_refuses_bad_input():
+    for bad in ["nan,0,0,0,0,0", "0,0,inf,0,0,0"]:
+        proc = sitl("alloc", "--wrench", bad, "--json")
+        assert proc.returncode != 0 and proc.stdout == ""
+        assert "not finite" in proc.stderr
+    proc = sitl("alloc", "--wrench", "1,2,3", "--json")
+    assert proc.returncode != 0 and "6 comma-separated" in proc.stderr
+    proc = sitl("alloc", "--wrench", "0,0,-29,0,0,0", "--weights", "1,1,1,1,1,0", "--json")
+    assert proc.returncode != 0 and "weights" in proc.stderr
+
+
+def test_analyze_json_contract_and_paper_vehicle(tmp_path):
+    png = tmp_path / "force.png"
+    proc = sitl("analyze", "--json", "--plot", png, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert set(out) == {"max_force_n", "max_torque_nm", "hover", "hover_any_attitude", "failures"}
+    assert set(out["max_force_n"]) == {"+x", "-x", "+y", "-y", "+z", "-z", "min_any", "max_any"}
+    assert set(out["max_torque_nm"]) == {"x", "y", "z"}
+    assert set(out["hover"]) == {"rpm", "margin", "feasible"}
+    f = out["max_force_n"]
+    assert f["min_any"] <= min(f[k] for k in ("+x", "-x", "+y", "-y", "+z", "-z")) <= f["max_any"]
+    assert f["min_any"] > WEIGHT and out["hover_any_attitude"] is True
+    assert out["hover"]["feasible"] is True and 0.3 < out["hover"]["margin"] < 0.4
+    assert len(out["failures"]) == 8 + 28
+    for case in out["failures"]:
+        assert set(case) == {"failed", "hover_feasible", "rank"}
+        if len(case["failed"]) == 1:
+            assert case["rank"] == 6 and case["hover_feasible"] is True
+    data = png.read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
+
+
+def test_analyze_says_plainly_that_apc1_cannot_hover(tmp_path):
+    text = (REPO / "crates/omni-model/vehicles/paper-octorotor.toml").read_text()
+    vehicle = tmp_path / "apc1.toml"
+    vehicle.write_text(text.replace('propeller = "apc2"', 'propeller = "apc1"'))
+    out = json.loads(sitl("analyze", "--vehicle", vehicle, "--json").stdout)
+    assert out["hover"]["feasible"] is False and out["hover"]["margin"] < 0
+    assert 27_500 < max(abs(r) for r in out["hover"]["rpm"]) < 28_500
+    proc = sitl("analyze", "--vehicle", vehicle)
+    assert proc.returncode == 0
+    assert "NOT FEASIBLE" in proc.stdout and "23000 rpm" in proc.stdout, proc.stdout
+
+
+def test_bad_vehicle_file_names_field_and_line(tmp_path):
+    text = (REPO / "crates/omni-model/vehicles/paper-octorotor.toml").read_text()
+    lines = text.splitlines()
+    at = next(i for i, l in enumerate(lines) if l.startswith("mass ="))
+    lines[at] = "mass = -3.0"
+    vehicle = tmp_path / "bad.toml"
+    vehicle.write_text("\n".join(lines))
+    proc = sitl("analyze", "--vehicle", vehicle)
+    assert proc.returncode != 0
+    assert f"line {at + 1}" in proc.stderr and "`mass`" in proc.stderr, proc.stderr
