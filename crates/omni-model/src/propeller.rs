@@ -277,7 +277,11 @@ impl<const N: usize> SpeedInverse<N> {
         let mut q = [0.0; N];
         for i in 0..N {
             let t = thrust[i];
-            let mag = if t >= 0.0 { t } else { -t * self.inv_reverse[i] };
+            let mag = if t >= 0.0 {
+                t
+            } else {
+                -t * self.inv_reverse[i]
+            };
             q[i] = mag * self.inv_k[i];
         }
         // The speed if C_T were a; below the range C_T = ct0, above it ct1,
