@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 cargo fmt --all -- --check
 cargo clippy --all-targets --release -- -D warnings
+# Builds target/release/omni-sitl too (firmware-sim has integration tests).
 cargo test --workspace --release
-cargo build --release --bin omni-sitl
+test -x target/release/omni-sitl
 python=$(scripts/venv.sh)
 OMNI_SITL="$PWD/target/release/omni-sitl" "$python" -m pytest tests -q
