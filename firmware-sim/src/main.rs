@@ -278,7 +278,7 @@ fn sim(path: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {
         stage_ends.push(end as f64 * scenario.plant.dt);
     }
     let mut summary = Vec::new();
-    scenario::run(&scenario, |row| {
+    let outcome = scenario::run(&scenario, |row| {
         if result.is_ok() {
             result = writeln!(w, "{}", row.csv());
         }
@@ -291,6 +291,9 @@ fn sim(path: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {
     });
     result?;
     w.flush()?;
+    for (t, text) in &outcome.events {
+        println!("  [{t:7.3} s] {text}");
+    }
     println!(
         "{}: {} stages, {:.3} s simulated, frame {:?}, CSV in {}",
         scenario.name,

@@ -3,15 +3,22 @@
 //!
 //! A scenario file declares its frame (`ned`, or the paper's `zup`); every
 //! vector and angle in it, and every CSV column out of it, is in that frame.
-//! Stage kinds: `wrench` (an open-loop body wrench, the paper's mode). Event
+//! Stage kinds: `wrench` (an open-loop body wrench, the paper's mode, not
+//! through the flight controller), `setpoint` (streamed to the flight
+//! controller in OFFBOARD; arms it first if needed) and `command` (arm,
+//! takeoff, land, rtl, hold, disarm: given once, then the controller flies). Event
 //! kinds: `disturbance` (an external wrench starts, replaces the previous one,
 //! or stops when zero), `rotor_failure` and `rotor_repair` (1-based rotor).
 
 use std::path::Path;
 
 use nalgebra::{UnitQuaternion, Vector3};
+use omni_control::params::Params;
+use omni_control::setpoint::{Rotation, Setpoint, Translation};
+use omni_control::{Command, CommandResult, FlightController};
 use omni_model::file::{model_error, parse_toml, spec_from_toml, vec3};
 use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS, RPM};
+use omni_plant::sensors::{SensorConfig, Sensors};
 use omni_plant::{ExternalWrench, Plant, PlantConfig, State};
 use serde::Deserialize;
 
@@ -34,6 +41,10 @@ pub enum Actuation {
 pub enum StageKind {
     /// An open-loop body wrench, body FRD, N and N m.
     Wrench(Wrench),
+    /// A setpoint streamed to the flight controller (NED/FRD).
+    Setpoint(Setpoint),
+    /// A command given to the flight controller at the stage's start.
+    Command(Command),
 }
 
 /// One stage: a name, a duration and what it holds.
@@ -88,6 +99,10 @@ pub struct Scenario {
     pub stages: Vec<Stage>,
     /// Events sorted by step.
     pub events: Vec<Event>,
+    /// The flight controller's sensors.
+    pub sensors: SensorConfig,
+    /// The flight controller's parameters.
+    pub params: Params,
 }
 
 #[derive(Deserialize, Default)]
@@ -119,12 +134,45 @@ struct RawWrench {
     torque: Option<[Finite; 3]>,
 }
 
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSetpoint {
+    position: Option<[Finite; 3]>,
+    velocity: Option<[Finite; 3]>,
+    force: Option<[Finite; 3]>,
+    attitude: Option<[Finite; 3]>,
+    rates: Option<[Finite; 3]>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawCommand {
+    Arm,
+    ForceArm,
+    Disarm,
+    Takeoff,
+    Land,
+    Rtl,
+    Hold,
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawStage {
     name: Option<String>,
     duration: Finite,
     wrench: Option<RawWrench>,
+    setpoint: Option<RawSetpoint>,
+    command: Option<RawCommand>,
+    altitude: Option<Finite>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+enum RawSensors {
+    #[default]
+    Ideal,
+    Noisy,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -172,6 +220,11 @@ struct RawScenario {
     stages: Vec<RawStage>,
     #[serde(default)]
     events: Vec<RawEvent>,
+    #[serde(default)]
+    sensors: RawSensors,
+    seed: Option<u64>,
+    #[serde(default)]
+    params: std::collections::BTreeMap<String, Finite>,
 }
 
 fn triple(v: Option<[Finite; 3]>) -> Vector3<f64> {
@@ -283,19 +336,77 @@ impl Scenario {
         let mut stages = Vec::with_capacity(raw.stages.len());
         for (k, s) in raw.stages.iter().enumerate() {
             let steps = steps_of(&format!("stages[{k}].duration"), s.duration.0)?;
-            let kind =
-                match &s.wrench {
-                    Some(w) => {
-                        let f = frame.map(triple(w.force));
-                        let t = frame.map(triple(w.torque));
-                        StageKind::Wrench(Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z))
+            let field = |f: &str| format!("stages[{k}].{f}");
+            let kinds = [
+                s.wrench.is_some(),
+                s.setpoint.is_some(),
+                s.command.is_some(),
+            ];
+            if kinds.iter().filter(|x| **x).count() != 1 {
+                return Err(err(
+                    &format!("stages[{k}]"),
+                    "a stage holds exactly one of `wrench = { force, torque }`, `setpoint = { .. }`, `command = \"..\"`"
+                        .into(),
+                ));
+            }
+            if s.altitude.is_some() && s.command != Some(RawCommand::Takeoff) {
+                return Err(err(
+                    &field("altitude"),
+                    "only a `takeoff` command takes an altitude".into(),
+                ));
+            }
+            let kind = if let Some(w) = &s.wrench {
+                let f = frame.map(triple(w.force));
+                let t = frame.map(triple(w.torque));
+                StageKind::Wrench(Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z))
+            } else if let Some(sp) = &s.setpoint {
+                let translation =
+                    match (sp.position, sp.velocity, sp.force) {
+                        (Some(p), v, None) => Translation::Position {
+                            position: frame.map(vec3(p)),
+                            velocity: frame.map(triple(v)),
+                            acceleration: Vector3::zeros(),
+                        },
+                        (None, Some(v), None) => Translation::Velocity(frame.map(vec3(v))),
+                        (None, None, Some(f)) => Translation::BodyForce(frame.map(vec3(f))),
+                        (None, None, None) => Translation::Hold,
+                        _ => return Err(err(
+                            &field("setpoint"),
+                            "give one of position (with an optional velocity), velocity, or force"
+                                .into(),
+                        )),
+                    };
+                let rotation = match (sp.attitude, sp.rates) {
+                    (Some(a), None) => {
+                        let [r, p, y] = frame.map_euler([a[0].0, a[1].0, a[2].0]);
+                        Rotation::Attitude(UnitQuaternion::from_euler_angles(r, p, y))
                     }
-                    None => return Err(err(
-                        &format!("stages[{k}]"),
-                        "a stage needs what to hold: `wrench = {{ force = [..], torque = [..] }}`"
-                            .into(),
-                    )),
+                    (None, Some(w)) => Rotation::Rates(frame.map(vec3(w))),
+                    (None, None) => Rotation::Hold,
+                    _ => {
+                        return Err(err(
+                            &field("setpoint"),
+                            "give attitude or rates, not both".into(),
+                        ))
+                    }
                 };
+                StageKind::Setpoint(Setpoint::Pose {
+                    translation,
+                    rotation,
+                })
+            } else {
+                StageKind::Command(match s.command {
+                    Some(RawCommand::Arm) => Command::Arm { force: false },
+                    Some(RawCommand::ForceArm) => Command::Arm { force: true },
+                    Some(RawCommand::Disarm) => Command::Disarm { force: false },
+                    Some(RawCommand::Takeoff) => Command::Takeoff {
+                        altitude: s.altitude.map(|a| a.0),
+                    },
+                    Some(RawCommand::Land) => Command::Land,
+                    Some(RawCommand::Rtl) => Command::ReturnToLaunch,
+                    Some(RawCommand::Hold) | None => Command::SetMode(omni_control::Mode::Hold),
+                })
+            };
             stages.push(Stage {
                 name: s.name.clone().unwrap_or_else(|| format!("stage {}", k + 1)),
                 steps,
@@ -360,6 +471,24 @@ impl Scenario {
             initial,
             stages,
             events,
+            params: {
+                let mut p = Params::default();
+                for (name, v) in &raw.params {
+                    p.set(name, v.0)
+                        .map_err(|e| err(&format!("params.{name}"), e.to_string()))?;
+                }
+                p
+            },
+            sensors: match raw.sensors {
+                RawSensors::Ideal => SensorConfig {
+                    seed: raw.seed.unwrap_or(1),
+                    ..SensorConfig::default()
+                },
+                RawSensors::Noisy => SensorConfig {
+                    seed: raw.seed.unwrap_or(1),
+                    ..SensorConfig::noisy()
+                },
+            },
         })
     }
 
@@ -433,14 +562,44 @@ impl Unwrap {
     }
 }
 
+/// What a run leaves: the final plant and controller, and what happened.
+pub struct Outcome {
+    /// The plant at the end.
+    pub plant: Plant,
+    /// The flight controller at the end.
+    pub controller: FlightController,
+    /// Time-stamped events: the controller's messages and refused commands.
+    pub events: Vec<(f64, String)>,
+}
+
+/// Gives a command; a refusal goes into the log.
+fn give(fc: &mut FlightController, cmd: Command, log: &mut Vec<(f64, String)>, t: f64) {
+    let what = format!("{cmd:?}");
+    match fc.command(cmd) {
+        CommandResult::Accepted => {}
+        CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
+            log.push((t, format!("command {what} refused: {why}")));
+        }
+    }
+}
+
 /// Flies a scenario, calling `sink` for every logged row (t = 0, every
-/// `log_every` steps, and each stage's end). Returns the final plant.
-pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
+/// `log_every` steps, and each stage's end). Every step the sensors sample
+/// the plant and the flight controller steps; open-loop wrench stages then
+/// bypass its output.
+pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
     let s = scenario;
     let mut plant = match Plant::new(s.vehicle.clone(), s.plant, s.initial) {
         Ok(p) => p,
         Err(e) => unreachable!("validated at load: {e}"),
     };
+    let mut sensors = Sensors::new(s.sensors, s.plant.dt);
+    let mut fc = FlightController::new(&s.vehicle, s.params.clone());
+    // Boot: the controller sees the sensors once before the first stage's
+    // command, as a real one would have been running before.
+    let boot = fc.step(&sensors.sample(&plant));
+    debug_assert!(boot.speeds.iter().all(|v| *v == 0.0));
+    let mut log: Vec<(f64, String)> = Vec::new();
     let frame = s.frame;
     let euler = |q: &UnitQuaternion<f64>| {
         let (r, p, y) = q.euler_angles();
@@ -465,14 +624,41 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
     };
 
     for stage in &s.stages {
-        let StageKind::Wrench(w) = stage.kind;
-        let allocated = s.vehicle.pseudo_inverse() * w;
-        let (commands, shown) = match s.actuation {
-            Actuation::Rotors => (s.vehicle.speeds_for_thrusts(&allocated), None),
-            Actuation::Ideal => (
-                RotorVector::zeros(),
-                Some((allocated, s.vehicle.speeds_for_thrusts(&allocated))),
-            ),
+        // Open loop: (speed commands, wrench, applied to the body directly).
+        let (open_loop, shown, stream) = match &stage.kind {
+            StageKind::Wrench(w) => {
+                let allocated = s.vehicle.pseudo_inverse() * w;
+                match s.actuation {
+                    Actuation::Rotors => (
+                        Some((s.vehicle.speeds_for_thrusts(&allocated), *w, false)),
+                        None,
+                        None,
+                    ),
+                    Actuation::Ideal => (
+                        Some((RotorVector::zeros(), *w, true)),
+                        Some((allocated, s.vehicle.speeds_for_thrusts(&allocated))),
+                        None,
+                    ),
+                }
+            }
+            StageKind::Setpoint(sp) => {
+                let t = plant.time();
+                if !fc.armed() {
+                    give(&mut fc, Command::Arm { force: false }, &mut log, t);
+                }
+                give(&mut fc, Command::Offboard(*sp), &mut log, t);
+                give(
+                    &mut fc,
+                    Command::SetMode(omni_control::Mode::Offboard),
+                    &mut log,
+                    t,
+                );
+                (None, None, Some(*sp))
+            }
+            StageKind::Command(c) => {
+                give(&mut fc, c.clone(), &mut log, plant.time());
+                (None, None, None)
+            }
         };
         let columns = |plant: &Plant| match shown {
             Some(t) => t,
@@ -481,7 +667,7 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
         let stage_start = step;
         let apply = |plant: &mut Plant, disturbance: &ExternalWrench| {
             let mut ext = *disturbance;
-            if s.actuation == Actuation::Ideal {
+            if let Some((_, w, true)) = open_loop {
                 ext.force_body += w.fixed_rows::<3>(0);
                 ext.torque_body += w.fixed_rows::<3>(3);
             }
@@ -501,7 +687,18 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
                 }
                 apply(&mut plant, &disturbance);
             }
-            plant.step(&commands);
+            if let Some(sp) = stream {
+                fc.command(Command::Offboard(sp));
+            }
+            let reading = sensors.sample(&plant);
+            let out = fc.step(&reading);
+            for e in fc.take_events() {
+                log.push((e.t, e.text));
+            }
+            match open_loop {
+                Some((speeds, _, _)) => plant.step(&speeds),
+                None => plant.step(&out.speeds),
+            }
             step += 1;
             let rpy = unwrap.next(euler(&plant.state().attitude));
             if step.is_multiple_of(s.log_every) || step == stage_start + stage.steps {
@@ -510,5 +707,9 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Plant {
             }
         }
     }
-    plant
+    Outcome {
+        plant,
+        controller: fc,
+        events: log,
+    }
 }

@@ -254,6 +254,7 @@ impl Allocator {
         }
     }
 
+    #[inline(never)]
     fn solve(
         &mut self,
         demand: &Wrench,

@@ -11,6 +11,8 @@
 // `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod sensors;
+
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS};
 
@@ -233,6 +235,23 @@ impl Plant {
     pub fn rotor_wrench(&self) -> Wrench {
         let (f, t) = self.rotor_forces(&self.state.rotor_speeds);
         Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z)
+    }
+
+    /// What an ideal accelerometer reads: specific force (acceleration minus
+    /// gravity), body FRD, m/s^2. At rest on the ground, -g along world up.
+    pub fn specific_force(&self) -> Vector3<f64> {
+        let s = &self.state;
+        if self.on_ground {
+            return s.attitude.inverse_transform_vector(&Vector3::new(
+                0.0,
+                0.0,
+                -self.config.gravity,
+            ));
+        }
+        let (f, _) = self.rotor_forces(&s.rotor_speeds);
+        let ext = &self.external;
+        (f + ext.force_body + s.attitude.inverse_transform_vector(&ext.force_world))
+            / self.vehicle.mass()
     }
 
     /// Kinetic energy of the rigid body (translation and rotation), J.

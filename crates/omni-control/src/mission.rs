@@ -1,0 +1,129 @@
+//! Mission plans: what AUTO.MISSION flies. Positions are local NED (m) from
+//! the origin; altitudes are above home. The protocol that uploads a plan
+//! (MAVLink's mission items) maps onto these in the link crate.
+
+use nalgebra::Vector3;
+
+/// One mission item.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MissionItem {
+    /// Fly to a point, NED m; wait `hold` s within `acceptance` m; optional
+    /// yaw (rad) to hold there.
+    Waypoint {
+        /// Target, NED, m.
+        position: Vector3<f64>,
+        /// Hold time once reached, s.
+        hold: f64,
+        /// Acceptance radius, m.
+        acceptance: f64,
+        /// Yaw to hold, rad (None: keep).
+        yaw: Option<f64>,
+    },
+    /// Take off to an altitude above home, m.
+    Takeoff {
+        /// Altitude above home, m.
+        altitude: f64,
+    },
+    /// Land where the vehicle is, then disarm.
+    Land,
+    /// Hold position for a time, s.
+    LoiterTime {
+        /// Seconds.
+        seconds: f64,
+    },
+    /// Return to home and land.
+    ReturnToLaunch,
+    /// Change the largest reference speed, m/s.
+    ChangeSpeed {
+        /// m/s.
+        speed: f64,
+    },
+    /// Turn to an absolute yaw, rad, and continue once there (2 degrees).
+    Yaw {
+        /// rad (NED: 0 north, positive clockwise from above).
+        yaw: f64,
+    },
+    /// Wait, s.
+    Delay {
+        /// Seconds.
+        seconds: f64,
+    },
+    /// Go back to item `target` (0-based), `repeat` times in all.
+    Jump {
+        /// Item index to jump to.
+        target: usize,
+        /// How many times to jump.
+        repeat: u32,
+    },
+    /// The body attitude to hold on the following legs (roll, pitch, yaw,
+    /// rad): what no common multirotor can do (MAV_CMD_USER_1 on the link).
+    Attitude {
+        /// Roll, rad.
+        roll: f64,
+        /// Pitch, rad.
+        pitch: f64,
+        /// Yaw, rad.
+        yaw: f64,
+    },
+}
+
+impl MissionItem {
+    /// Whether the item can be flown: finite numbers, positive radii and
+    /// times where they must be. A plan with an item that fails is refused.
+    pub fn validate(&self, count: usize) -> Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match *self {
+            MissionItem::Waypoint {
+                position,
+                hold,
+                acceptance,
+                yaw,
+            } => {
+                if !finite(position.as_slice()) || !finite(&[hold, acceptance, yaw.unwrap_or(0.0)])
+                {
+                    return Err("waypoint has a non-finite value".into());
+                }
+                if hold < 0.0 || acceptance <= 0.0 {
+                    return Err("waypoint needs hold >= 0 and acceptance > 0".into());
+                }
+            }
+            MissionItem::Takeoff { altitude } if !(altitude > 0.0 && altitude.is_finite()) => {
+                return Err(format!("takeoff altitude must be positive, got {altitude}"));
+            }
+            MissionItem::LoiterTime { seconds } | MissionItem::Delay { seconds }
+                if !(seconds >= 0.0 && seconds.is_finite()) =>
+            {
+                return Err(format!("time must be >= 0, got {seconds}"));
+            }
+            MissionItem::ChangeSpeed { speed } if !(speed > 0.0 && speed.is_finite()) => {
+                return Err(format!("speed must be positive, got {speed}"));
+            }
+            MissionItem::Yaw { yaw } if !yaw.is_finite() => return Err("yaw is not finite".into()),
+            MissionItem::Jump { target, .. } if target >= count => {
+                return Err(format!("jump to item {target} of a {count}-item plan"));
+            }
+            MissionItem::Attitude { roll, pitch, yaw } if !finite(&[roll, pitch, yaw]) => {
+                return Err("attitude is not finite".into());
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// A mission: items flown in order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MissionPlan {
+    /// The items.
+    pub items: Vec<MissionItem>,
+}
+
+impl MissionPlan {
+    /// Checks every item; the first bad one is named (0-based).
+    pub fn validate(&self) -> Result<(), (usize, String)> {
+        for (i, item) in self.items.iter().enumerate() {
+            item.validate(self.items.len()).map_err(|e| (i, e))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,100 @@
+//! What the flight controller can be asked to hold. A fully actuated vehicle
+//! takes a translational and a rotational setpoint independently; the open
+//! loop takes a body wrench directly.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use omni_model::Wrench;
+
+/// Translational part of a setpoint (world NED unless said).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Translation {
+    /// Go to and hold a position, m, with velocity (m/s) and acceleration
+    /// (m/s^2) fed forward.
+    Position {
+        /// Target position, NED, m.
+        position: Vector3<f64>,
+        /// Velocity feed-forward, NED, m/s.
+        velocity: Vector3<f64>,
+        /// Acceleration feed-forward, NED, m/s^2.
+        acceleration: Vector3<f64>,
+    },
+    /// Fly at a velocity, NED, m/s.
+    Velocity(Vector3<f64>),
+    /// Push with a body force, body FRD, N (no position loop).
+    BodyForce(Vector3<f64>),
+    /// Hold where the vehicle is when this begins.
+    Hold,
+}
+
+/// Rotational part of a setpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rotation {
+    /// Hold an attitude (body FRD to NED), independent of the translation.
+    Attitude(UnitQuaternion<f64>),
+    /// Turn at body rates, rad/s.
+    Rates(Vector3<f64>),
+    /// Hold the attitude the vehicle has when this begins.
+    Hold,
+}
+
+/// A complete setpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setpoint {
+    /// Closed loop: a translation and a rotation, flown independently.
+    Pose {
+        /// Translational part.
+        translation: Translation,
+        /// Rotational part.
+        rotation: Rotation,
+    },
+    /// Open loop: a body wrench straight to the allocator, body FRD, N / N m.
+    Wrench(Wrench),
+}
+
+impl Setpoint {
+    /// Hold position and attitude.
+    pub const HOLD: Setpoint = Setpoint::Pose {
+        translation: Translation::Hold,
+        rotation: Rotation::Hold,
+    };
+
+    /// A position and an attitude, nothing fed forward.
+    pub fn pose(position: Vector3<f64>, attitude: UnitQuaternion<f64>) -> Setpoint {
+        Setpoint::Pose {
+            translation: Translation::Position {
+                position,
+                velocity: Vector3::zeros(),
+                acceleration: Vector3::zeros(),
+            },
+            rotation: Rotation::Attitude(attitude),
+        }
+    }
+
+    /// Whether every number in it is finite (non-finite setpoints are refused).
+    pub fn is_finite(&self) -> bool {
+        let v = |x: &Vector3<f64>| x.iter().all(|c| c.is_finite());
+        match self {
+            Setpoint::Wrench(w) => w.iter().all(|c| c.is_finite()),
+            Setpoint::Pose {
+                translation,
+                rotation,
+            } => {
+                let t = match translation {
+                    Translation::Position {
+                        position,
+                        velocity,
+                        acceleration,
+                    } => v(position) && v(velocity) && v(acceleration),
+                    Translation::Velocity(x) | Translation::BodyForce(x) => v(x),
+                    Translation::Hold => true,
+                };
+                let r = match rotation {
+                    Rotation::Attitude(q) => q.coords.iter().all(|c| c.is_finite()),
+                    Rotation::Rates(x) => v(x),
+                    Rotation::Hold => true,
+                };
+                t && r
+            }
+        }
+    }
+}

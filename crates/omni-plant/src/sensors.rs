@@ -1,0 +1,175 @@
+//! Sensors: what the flight controller sees of the plant. An IMU (gyro and
+//! accelerometer, with white noise and a constant bias), an attitude fix and
+//! a position/velocity fix at their own rates, and ESC telemetry (rotor
+//! speeds). Ideal by default (no noise, no bias). Deterministic: a seeded
+//! generator, and rates counted in plant steps.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use omni_model::RotorVector;
+
+use crate::Plant;
+
+/// Noise, bias and rates of the sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorConfig {
+    /// Gyro white noise, rad/s (standard deviation per sample).
+    pub gyro_noise: f64,
+    /// Gyro bias, body FRD, rad/s.
+    pub gyro_bias: Vector3<f64>,
+    /// Accelerometer white noise, m/s^2.
+    pub accel_noise: f64,
+    /// Accelerometer bias, body FRD, m/s^2.
+    pub accel_bias: Vector3<f64>,
+    /// Attitude fix noise, rad (each axis of a small rotation).
+    pub attitude_noise: f64,
+    /// Position fix noise, m (each axis).
+    pub position_noise: f64,
+    /// Velocity fix noise, m/s (each axis).
+    pub velocity_noise: f64,
+    /// Attitude fix rate, Hz.
+    pub attitude_rate: f64,
+    /// Position and velocity fix rate, Hz.
+    pub position_rate: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl Default for SensorConfig {
+    /// Ideal sensors: IMU every step, attitude at 250 Hz, position at 50 Hz.
+    fn default() -> Self {
+        SensorConfig {
+            gyro_noise: 0.0,
+            gyro_bias: Vector3::zeros(),
+            accel_noise: 0.0,
+            accel_bias: Vector3::zeros(),
+            attitude_noise: 0.0,
+            position_noise: 0.0,
+            velocity_noise: 0.0,
+            attitude_rate: 250.0,
+            position_rate: 50.0,
+            seed: 1,
+        }
+    }
+}
+
+impl SensorConfig {
+    /// Typical consumer-grade noise: gyro 0.003 rad/s with a 0.005 rad/s bias,
+    /// accelerometer 0.05 m/s^2, attitude fix 0.005 rad, position 0.01 m,
+    /// velocity 0.02 m/s (a motion-capture-like position source).
+    pub fn noisy() -> Self {
+        SensorConfig {
+            gyro_noise: 0.003,
+            gyro_bias: Vector3::new(0.005, -0.003, 0.004),
+            accel_noise: 0.05,
+            accel_bias: Vector3::new(0.02, -0.01, 0.03),
+            attitude_noise: 0.005,
+            position_noise: 0.01,
+            velocity_noise: 0.02,
+            ..SensorConfig::default()
+        }
+    }
+}
+
+/// One IMU sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Imu {
+    /// Angular rate, body FRD, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Specific force, body FRD, m/s^2.
+    pub accel: Vector3<f64>,
+}
+
+/// A position and velocity fix, world NED.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionFix {
+    /// Position, m.
+    pub position: Vector3<f64>,
+    /// Velocity, m/s.
+    pub velocity: Vector3<f64>,
+}
+
+/// What the sensors give at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// Time of the sample, s.
+    pub t: f64,
+    /// IMU, every step.
+    pub imu: Imu,
+    /// Attitude fix (body FRD to NED), when one is due.
+    pub attitude: Option<UnitQuaternion<f64>>,
+    /// Position fix, when one is due.
+    pub position: Option<PositionFix>,
+    /// ESC telemetry: rotor speeds, rad/s (signed).
+    pub rotor_speeds: RotorVector,
+}
+
+/// The sensor suite on one plant.
+#[derive(Debug, Clone)]
+pub struct Sensors {
+    config: SensorConfig,
+    rng: u64,
+    attitude_every: u64,
+    position_every: u64,
+    count: u64,
+}
+
+impl Sensors {
+    /// Sensors sampling at the plant step `dt` (s).
+    pub fn new(config: SensorConfig, dt: f64) -> Sensors {
+        let every = |rate: f64| ((1.0 / (rate * dt)).round() as u64).max(1);
+        Sensors {
+            rng: config.seed,
+            attitude_every: every(config.attitude_rate),
+            position_every: every(config.position_rate),
+            count: 0,
+            config,
+        }
+    }
+
+    /// Samples the plant (call once per plant step).
+    pub fn sample(&mut self, plant: &Plant) -> Reading {
+        let s = *plant.state();
+        let c = self.config;
+        let gyro = s.rates + c.gyro_bias + self.gauss3(c.gyro_noise);
+        let accel = plant.specific_force() + c.accel_bias + self.gauss3(c.accel_noise);
+        let attitude = self.count.is_multiple_of(self.attitude_every).then(|| {
+            let e = self.gauss3(c.attitude_noise);
+            s.attitude * UnitQuaternion::from_scaled_axis(e)
+        });
+        let position = self
+            .count
+            .is_multiple_of(self.position_every)
+            .then(|| PositionFix {
+                position: s.position + self.gauss3(c.position_noise),
+                velocity: s.velocity_ned() + self.gauss3(c.velocity_noise),
+            });
+        self.count += 1;
+        Reading {
+            t: plant.time(),
+            imu: Imu { gyro, accel },
+            attitude,
+            position,
+            rotor_speeds: s.rotor_speeds,
+        }
+    }
+
+    /// splitmix64 step, uniform in (0, 1).
+    fn uniform(&mut self) -> f64 {
+        self.rng = self.rng.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.rng;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (((z ^ (z >> 31)) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// Three independent normal samples of standard deviation `sigma`.
+    fn gauss3(&mut self, sigma: f64) -> Vector3<f64> {
+        if sigma == 0.0 {
+            return Vector3::zeros();
+        }
+        Vector3::from_fn(|_, _| {
+            let (u, v) = (self.uniform(), self.uniform());
+            sigma * (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+        })
+    }
+}
