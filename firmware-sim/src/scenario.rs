@@ -6,7 +6,8 @@
 //! Stage kinds: `wrench` (an open-loop body wrench, the paper's mode, not
 //! through the flight controller), `setpoint` (streamed to the flight
 //! controller in OFFBOARD; arms it first if needed) and `command` (arm,
-//! takeoff, land, rtl, hold, disarm: given once, then the controller flies). Event
+//! takeoff, land, rtl, hold, disarm: given once, then the controller flies;
+//! wait: nothing, the controller goes on). Event
 //! kinds: `disturbance` (an external wrench starts, replaces the previous one,
 //! or stops when zero), `rotor_failure` and `rotor_repair` (1-based rotor).
 
@@ -154,6 +155,7 @@ enum RawCommand {
     Land,
     Rtl,
     Hold,
+    Wait,
 }
 
 #[derive(Deserialize)]
@@ -404,7 +406,8 @@ impl Scenario {
                     },
                     Some(RawCommand::Land) => Command::Land,
                     Some(RawCommand::Rtl) => Command::ReturnToLaunch,
-                    Some(RawCommand::Hold) | None => Command::SetMode(omni_control::Mode::Hold),
+                    Some(RawCommand::Hold) => Command::SetMode(omni_control::Mode::Hold),
+                    Some(RawCommand::Wait) | None => Command::LinkAlive,
                 })
             };
             stages.push(Stage {

@@ -119,7 +119,9 @@ fn through_the_rotors_the_figures_hold_within_the_motor_lag() {
     assert!(worst < 0.05 && worst > 1e-4, "{worst}");
     // The rotor columns are real: 0.99 s into stage 1 (50 time constants)
     // the thrusts are the allocation of the stage's wrench.
-    let scenario::StageKind::Wrench(w) = s.stages[0].kind;
+    let scenario::StageKind::Wrench(w) = s.stages[0].kind else {
+        panic!("the paper's stages are wrenches");
+    };
     let allocated = s.vehicle.pseudo_inverse() * w;
     let late = rows.iter().find(|r| (r.t - 0.99).abs() < 1e-9).unwrap();
     for k in 0..8 {

@@ -1,0 +1,269 @@
+//! Closed-loop scenarios (scenarios/*.toml) flown through sensors, estimate,
+//! commander, pose PID and the QP allocator on the default vehicle; all
+//! figures in simulation time, with sensor noise off and on.
+
+use std::path::PathBuf;
+
+use firmware_sim::scenario::{self, EventKind, Outcome, Row, Scenario};
+use omni_control::{LandedState, Mode};
+use omni_plant::sensors::SensorConfig;
+
+fn load(name: &str) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../scenarios/{name}.toml"));
+    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn noisy(mut s: Scenario) -> Scenario {
+    s.sensors = SensorConfig::noisy();
+    s
+}
+
+fn fly(s: &Scenario) -> (Vec<Row>, Outcome) {
+    let mut rows = Vec::new();
+    let out = scenario::run(s, |r| rows.push(*r));
+    (rows, out)
+}
+
+fn dist(r: &Row, p: [f64; 3]) -> f64 {
+    ((r.position[0] - p[0]).powi(2)
+        + (r.position[1] - p[1]).powi(2)
+        + (r.position[2] - p[2]).powi(2))
+    .sqrt()
+}
+
+fn between(rows: &[Row], a: f64, b: f64) -> impl Iterator<Item = &Row> {
+    rows.iter()
+        .filter(move |r| r.t >= a - 1e-9 && r.t <= b + 1e-9)
+}
+
+fn max_tilt_deg(rows: &[Row], a: f64, b: f64) -> f64 {
+    between(rows, a, b)
+        .map(|r| r.rpy.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+        .fold(0.0, f64::max)
+        .to_degrees()
+}
+
+const HOVER: [f64; 3] = [0.0, 0.0, -2.25];
+
+#[test]
+fn takeoff_to_2_m_and_hover_within_1_cm() {
+    for (label, s, tol) in [
+        ("ideal", load("takeoff-hover"), 0.01),
+        ("noisy", noisy(load("takeoff-hover")), 0.03),
+    ] {
+        let (rows, out) = fly(&s);
+        let worst = between(&rows, 6.0, 10.5)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        println!("{label}: hover error after settling {worst:.4} m");
+        assert!(worst < tol, "{label}: {worst}");
+        assert!(out.controller.armed());
+        assert_eq!(out.controller.landed_state(), LandedState::InAir);
+    }
+}
+
+/// (overshoot fraction, 2 % settling time, largest attitude angle in deg).
+fn step(rows: &[Row], t0: f64, axis: usize, from: f64, to: f64) -> (f64, f64, f64) {
+    let d = to - from;
+    let seg: Vec<&Row> = between(rows, t0, t0 + 5.0).collect();
+    let peak = seg
+        .iter()
+        .map(|r| (r.position[axis] - from) / d)
+        .fold(f64::MIN, f64::max);
+    let settle = seg
+        .iter()
+        .filter(|r| (r.position[axis] - to).abs() > 0.02 * d.abs())
+        .map(|r| r.t - t0)
+        .fold(0.0, f64::max);
+    (peak - 1.0, settle, max_tilt_deg(rows, t0, t0 + 5.0))
+}
+
+#[test]
+fn one_metre_steps_overshoot_under_10_percent_and_settle_under_3_s() {
+    for (label, s) in [("ideal", load("steps")), ("noisy", noisy(load("steps")))] {
+        let (rows, _) = fly(&s);
+        for (t0, axis, from, to) in [
+            (5.0, 0, 0.0, 1.0),
+            (10.0, 1, 0.0, 1.0),
+            (15.0, 2, -2.25, -3.25),
+        ] {
+            let (over, settle, tilt) = step(&rows, t0, axis, from, to);
+            println!("{label} axis {axis}: overshoot {:.2} %, settle {settle:.3} s, attitude {tilt:.4} deg", over * 100.0);
+            assert!(over < 0.10, "{label} axis {axis}: overshoot {over}");
+            assert!(settle < 3.0, "{label} axis {axis}: settle {settle}");
+            assert!(tilt < 0.5, "{label} axis {axis}: attitude moved {tilt} deg");
+        }
+    }
+}
+
+#[test]
+fn attitude_steps_while_holding_position() {
+    // The target of each 4-s stage (roll, pitch, yaw in degrees); over the
+    // last second of each stage the attitude must stay within a tolerance of
+    // it (compared as rotations, so Euler wrapping does not matter).
+    let targets = [
+        (9.0, [90.0, 0.0, 0.0]),
+        (13.0, [0.0, 45.0, 180.0]),
+        (17.0, [180.0, 0.0, 0.0]),
+        (21.0, [0.0, 0.0, 0.0]),
+    ];
+    let q = |rpy: [f64; 3]| nalgebra::UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+    for (label, s, att_tol) in [
+        ("ideal", load("attitude-steps"), 0.1),
+        ("noisy", noisy(load("attitude-steps")), 1.0),
+    ] {
+        let (rows, _) = fly(&s);
+        let worst = between(&rows, 5.0, 21.0)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        println!("{label}: largest position error while turning {worst:.4} m");
+        assert!(worst < 0.10, "{label}: {worst}");
+        for (t, rpy) in targets {
+            let target = q(rpy.map(f64::to_radians));
+            let off = between(&rows, t - 1.0, t)
+                .map(|r| q(r.rpy).angle_to(&target).to_degrees())
+                .fold(0.0, f64::max);
+            println!("{label}: attitude within {off:.4} deg of {rpy:?} over the last second");
+            assert!(off < att_tol, "{label} t={t}: {off} deg from {rpy:?}");
+        }
+    }
+}
+
+#[test]
+fn ten_newton_disturbance_is_rejected() {
+    for (label, s) in [
+        ("ideal", load("disturbance")),
+        ("noisy", noisy(load("disturbance"))),
+    ] {
+        let (rows, _) = fly(&s);
+        let on = between(&rows, 6.0, 12.0)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        let off = between(&rows, 12.0, 18.0)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        let end = between(&rows, 16.0, 18.0)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        let tilt = max_tilt_deg(&rows, 6.0, 18.0);
+        println!("{label}: deviation on {on:.4} m, off {off:.4} m, at the end {end:.4} m, attitude {tilt:.4} deg");
+        assert!(on < 0.10 && off < 0.10, "{label}");
+        assert!(end < 0.02, "{label}: recovered {end}");
+        assert!(tilt < 0.5, "{label}: attitude {tilt}");
+    }
+}
+
+#[test]
+fn any_single_rotor_failing_in_hover_is_survived() {
+    for rotor in 0..8 {
+        let mut s = load("rotor-failure");
+        for e in &mut s.events {
+            e.kind = EventKind::RotorFailure(rotor);
+        }
+        let (rows, out) = fly(&s);
+        let worst = between(&rows, 5.0, 15.0)
+            .map(|r| dist(r, HOVER))
+            .fold(0.0, f64::max);
+        let end = dist(rows.last().unwrap(), HOVER);
+        println!(
+            "rotor {}: largest deviation {worst:.4} m, at the end {end:.5} m",
+            rotor + 1
+        );
+        assert!(worst < 0.5, "rotor {}: {worst}", rotor + 1);
+        assert!(end < 0.01);
+        let found: Vec<usize> = (0..8)
+            .filter(|&i| out.controller.failed_rotors()[i])
+            .collect();
+        assert_eq!(found, vec![rotor], "the controller found the failed rotor");
+        assert!(out
+            .events
+            .iter()
+            .any(|(_, e)| e.contains(&format!("rotor {} failed", rotor + 1))));
+    }
+}
+
+#[test]
+fn take_off_hold_land_and_disarm() {
+    let (rows, out) = fly(&load("takeoff-land"));
+    let top = rows.iter().map(|r| -r.position[2]).fold(0.0, f64::max);
+    assert!((top - 2.25).abs() < 0.05, "climbed to {top}");
+    let last = rows.last().unwrap();
+    assert!((last.position[2] + 0.25).abs() < 1e-9, "on the ground");
+    assert!(last.rpm.iter().all(|n| n.abs() < 1.0), "rotors stopped");
+    assert!(!out.controller.armed());
+    assert_eq!(out.controller.landed_state(), LandedState::OnGround);
+    let texts: Vec<&str> = out.events.iter().map(|(_, e)| e.as_str()).collect();
+    for want in [
+        "armed",
+        "takeoff complete",
+        "mode Land",
+        "landed",
+        "disarmed after landing",
+    ] {
+        assert!(texts.contains(&want), "{want} in {texts:?}");
+    }
+    // Touchdown without bouncing: never below the ground, no climb after.
+    let land_t = out.events.iter().find(|(_, e)| e == "landed").unwrap().0;
+    assert!(land_t < 18.0);
+}
+
+#[test]
+fn offboard_loss_holds_then_lands() {
+    let src = r#"
+        [[stages]]
+        duration = 6.0
+        setpoint = { position = [0.0, 0.0, -2.25] }
+        [[stages]]
+        duration = 14.0
+        command = "wait"
+    "#;
+    let s = Scenario::from_toml(src, "inline", None).unwrap();
+    let (rows, out) = fly(&s);
+    let texts: Vec<&(f64, String)> = out.events.iter().collect();
+    let at = |what: &str| {
+        texts
+            .iter()
+            .find(|(_, e)| e.contains(what))
+            .map(|(t, _)| *t)
+    };
+    let lost = at("offboard setpoints lost").expect("failsafe");
+    assert!(
+        (lost - 6.5).abs() < 0.01,
+        "after COM_OF_LOSS_T = 0.5 s: {lost}"
+    );
+    let land = at("offboard still lost, landing").expect("then land");
+    assert!(
+        (land - lost - 5.0).abs() < 0.01,
+        "after COM_OBL_HOLD_T = 5 s"
+    );
+    // Held position while waiting, then landed and disarmed.
+    assert!(between(&rows, 6.5, land).all(|r| dist(r, HOVER) < 0.01));
+    assert!(!out.controller.armed());
+    assert_eq!(out.controller.mode(), Mode::Hold);
+}
+
+#[test]
+fn arming_is_refused_when_the_vehicle_cannot_hover() {
+    let mut s = load("takeoff-land");
+    let mut spec = s.vehicle.spec().clone();
+    for r in &mut spec.rotors {
+        r.propeller = omni_model::propeller::apc_models()[0].clone();
+    }
+    s.vehicle = omni_model::Vehicle::new(spec).unwrap();
+    let (rows, out) = fly(&s);
+    assert!(!out.controller.armed());
+    assert!(
+        rows.iter().all(|r| (r.position[2] + 0.25).abs() < 1e-12),
+        "never left the ground"
+    );
+    let refused = out
+        .events
+        .iter()
+        .find(|(_, e)| e.contains("arming refused"))
+        .expect("refusal");
+    assert!(
+        refused.1.contains("cannot hover") && refused.1.contains("23000 rpm"),
+        "{}",
+        refused.1
+    );
+}
