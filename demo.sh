@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The main job on a fresh machine: build omni-sitl, fly the paper's Table 3
 # scenario headless on the embedded default vehicle, draw the paper's
-# Figures 2-11, and analyse what the vehicle can do (with its force map).
+# Figures 2-11, fly the closed-loop scenarios (take off and land, steps,
+# attitude flips at a fixed position, a disturbance, a rotor failure) and
+# plot them, and analyse what the vehicle can do (with its force map).
 # Output goes to ./out (or the folder given as $1).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -16,9 +18,15 @@ echo "== the paper's open-loop simulation (Table 3) =="
 "$python" gcs-scripts/plot_sim.py "$out/paper-table3.csv" \
   --scenario scenarios/paper-table3.toml --out "$out/paper-table3"
 
+echo "== closed loop: what no common multirotor can do =="
+for s in takeoff-land steps attitude-steps disturbance rotor-failure; do
+  "$bin" sim "scenarios/$s.toml" --out "$out/$s.csv"
+  "$python" gcs-scripts/plot_sim.py "$out/$s.csv" --scenario "scenarios/$s.toml" --out "$out/$s" >/dev/null
+done
+
 echo "== hover allocation of the default vehicle (body FRD, z down) =="
 "$bin" alloc --wrench 0,0,-29.41995,0,0,0
 
 echo "== what the vehicle can do =="
 "$bin" analyze --plot "$out/force-sphere.png"
-echo "done: figures in $out/paper-table3/, force map in $out/force-sphere.png"
+echo "done: figures in $out/<scenario>/, force map in $out/force-sphere.png"

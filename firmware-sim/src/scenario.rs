@@ -550,16 +550,28 @@ impl Row {
     }
 }
 
-/// Continuous Euler angles: each new wrapped angle is moved by whole turns
-/// to lie within half a turn of the previous unwrapped one.
+/// Continuous Euler angles. A ZYX triple (r, p, y) and (r + pi, pi - p,
+/// y + pi) are the same attitude; each step takes whichever of the two,
+/// moved by whole turns, lies closest to the previous angles. So the angles
+/// stay continuous through 2 pi wraps and through pitch +-90 degrees too
+/// (where pitch then goes on past 90 degrees instead of roll and yaw jumping).
 #[derive(Debug, Clone, Copy)]
 struct Unwrap([f64; 3]);
 
 impl Unwrap {
     fn next(&mut self, wrapped: [f64; 3]) -> [f64; 3] {
-        let tau = 2.0 * std::f64::consts::PI;
-        for (prev, w) in self.0.iter_mut().zip(wrapped) {
-            *prev = w + tau * ((*prev - w) / tau).round();
+        use std::f64::consts::PI;
+        let [r, p, y] = wrapped;
+        let near = |prev: f64, w: f64| w + 2.0 * PI * ((prev - w) / (2.0 * PI)).round();
+        let best = [[r, p, y], [r + PI, PI - p, y + PI]]
+            .map(|c| std::array::from_fn::<f64, 3, _>(|k| near(self.0[k], c[k])))
+            .into_iter()
+            .min_by(|a, b| {
+                let d = |c: &[f64; 3]| (0..3).map(|k| (c[k] - self.0[k]).abs()).sum::<f64>();
+                d(a).total_cmp(&d(b))
+            });
+        if let Some(b) = best {
+            self.0 = b;
         }
         self.0
     }
@@ -714,5 +726,37 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
         plant,
         controller: fc,
         events: log,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Unwrap;
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn euler_angles_stay_continuous_through_a_full_pitch_loop_and_roll_turns() {
+        // A pure pitch loop passes pitch 90 degrees, where ZYX roll and yaw
+        // would jump by pi; and a double roll passes the 2 pi wrap.
+        for (axis, turns) in [(1usize, 1.0), (0usize, 2.0)] {
+            let mut u = Unwrap([0.0; 3]);
+            let mut prev = [0.0; 3];
+            let n = 3600;
+            for k in 1..=n {
+                let a = turns * 2.0 * std::f64::consts::PI * f64::from(k) / f64::from(n);
+                let mut rpy = [0.0; 3];
+                rpy[axis] = a;
+                let q = UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+                let (r, p, y) = q.euler_angles();
+                let got = u.next([r, p, y]);
+                for i in 0..3 {
+                    assert!((got[i] - prev[i]).abs() < 0.01, "axis {axis} step {k}: {got:?} after {prev:?}");
+                }
+                prev = got;
+                let back = UnitQuaternion::from_euler_angles(got[0], got[1], got[2]);
+                assert!(back.angle_to(&q) < 1e-9, "same attitude");
+            }
+            assert!((prev[axis].abs() - turns * 2.0 * std::f64::consts::PI).abs() < 1e-6 || axis == 1, "{prev:?}");
+        }
     }
 }
