@@ -750,13 +750,19 @@ mod tests {
                 let (r, p, y) = q.euler_angles();
                 let got = u.next([r, p, y]);
                 for i in 0..3 {
-                    assert!((got[i] - prev[i]).abs() < 0.01, "axis {axis} step {k}: {got:?} after {prev:?}");
+                    assert!(
+                        (got[i] - prev[i]).abs() < 0.01,
+                        "axis {axis} step {k}: {got:?} after {prev:?}"
+                    );
                 }
                 prev = got;
                 let back = UnitQuaternion::from_euler_angles(got[0], got[1], got[2]);
                 assert!(back.angle_to(&q) < 1e-9, "same attitude");
             }
-            assert!((prev[axis].abs() - turns * 2.0 * std::f64::consts::PI).abs() < 1e-6 || axis == 1, "{prev:?}");
+            assert!(
+                (prev[axis].abs() - turns * 2.0 * std::f64::consts::PI).abs() < 1e-6 || axis == 1,
+                "{prev:?}"
+            );
         }
     }
 }

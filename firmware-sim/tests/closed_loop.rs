@@ -155,8 +155,11 @@ fn ten_newton_disturbance_is_rejected() {
 
 #[test]
 fn any_single_rotor_failing_in_hover_is_survived() {
-    for rotor in 0..8 {
+    for (rotor, noise) in (0..8).map(|r| (r, false)).chain([(2, true), (5, true)]) {
         let mut s = load("rotor-failure");
+        if noise {
+            s = noisy(s);
+        }
         for e in &mut s.events {
             e.kind = EventKind::RotorFailure(rotor);
         }
@@ -170,7 +173,7 @@ fn any_single_rotor_failing_in_hover_is_survived() {
             rotor + 1
         );
         assert!(worst < 0.5, "rotor {}: {worst}", rotor + 1);
-        assert!(end < 0.01);
+        assert!(end < if noise { 0.03 } else { 0.01 });
         let found: Vec<usize> = (0..8)
             .filter(|&i| out.controller.failed_rotors()[i])
             .collect();
@@ -184,7 +187,12 @@ fn any_single_rotor_failing_in_hover_is_survived() {
 
 #[test]
 fn take_off_hold_land_and_disarm() {
-    let (rows, out) = fly(&load("takeoff-land"));
+    take_off_hold_land_and_disarm_with(load("takeoff-land"));
+    take_off_hold_land_and_disarm_with(noisy(load("takeoff-land")));
+}
+
+fn take_off_hold_land_and_disarm_with(s: Scenario) {
+    let (rows, out) = fly(&s);
     let top = rows.iter().map(|r| -r.position[2]).fold(0.0, f64::max);
     assert!((top - 2.25).abs() < 0.05, "climbed to {top}");
     let last = rows.last().unwrap();
