@@ -5,4 +5,5 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod plot;
+pub mod run;
 pub mod scenario;

@@ -24,6 +24,32 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Start the SITL: MAVLink 2 over UDP, like PX4 SITL (GCS link to
+    /// 127.0.0.1:14550, API link to 127.0.0.1:14540; each replies to whoever
+    /// talks to it).
+    Run {
+        /// Vehicle file (TOML); the embedded paper vehicle if not given.
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+        /// Simulation time per wall time (1: real time).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Another link, `udp://HOST:PORT` (where it sends until someone talks to it).
+        #[arg(long = "link", value_name = "URL")]
+        links: Vec<String>,
+        /// Only the --link links, not the default GCS and API ones.
+        #[arg(long)]
+        no_default_links: bool,
+        /// Write every message sent and received as a .tlog (as MAVProxy does).
+        #[arg(long)]
+        tlog: Option<PathBuf>,
+        /// Stop after this many seconds of simulation time.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Parameter file (`NAME = value` lines) loaded at start.
+        #[arg(long)]
+        params: Option<PathBuf>,
+    },
     /// Run a scenario headless (no network, as fast as possible) and write a CSV.
     Sim {
         /// Scenario file (TOML).
@@ -81,6 +107,19 @@ fn six_numbers(s: &str) -> Result<[f64; 6], String> {
         .map_err(|v: Vec<f64>| format!("expected 6 comma-separated numbers, got {}", v.len()))
 }
 
+/// `udp://HOST:PORT`, `udpout:HOST:PORT` or `HOST:PORT`.
+fn link_address(url: &str) -> anyhow::Result<std::net::SocketAddr> {
+    use std::net::ToSocketAddrs;
+    let rest = url
+        .strip_prefix("udp://")
+        .or_else(|| url.strip_prefix("udpout:"))
+        .unwrap_or(url);
+    rest.to_socket_addrs()
+        .ok()
+        .and_then(|mut a| a.next())
+        .with_context(|| format!("--link `{url}`: expected udp://HOST:PORT"))
+}
+
 fn load_vehicle(path: &Option<PathBuf>) -> anyhow::Result<Vehicle> {
     Ok(match path {
         Some(p) => Vehicle::from_file(p)?,
@@ -101,6 +140,32 @@ fn main() -> std::process::ExitCode {
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Sim { scenario, out } => sim(&scenario, &out),
+        Command::Run {
+            vehicle,
+            speed,
+            links,
+            no_default_links,
+            tlog,
+            duration,
+            params,
+        } => {
+            let mut addrs = Vec::new();
+            if !no_default_links {
+                addrs.push(link_address("udp://127.0.0.1:14550")?);
+                addrs.push(link_address("udp://127.0.0.1:14540")?);
+            }
+            for l in &links {
+                addrs.push(link_address(l)?);
+            }
+            firmware_sim::run::run(firmware_sim::run::RunConfig {
+                vehicle: load_vehicle(&vehicle)?,
+                speed,
+                links: addrs,
+                tlog,
+                duration,
+                params,
+            })
+        }
         Command::Alloc {
             wrench,
             vehicle,

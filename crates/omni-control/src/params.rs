@@ -352,6 +352,46 @@ pub const SPECS: &[ParamSpec] = &[
         "1/(N m)^2",
         "allocation weight of torque error",
     ),
+    f(
+        "OFF_F_MAX",
+        50.0,
+        1.0,
+        1000.0,
+        "N",
+        "body force of a normalised offboard force of 1",
+    ),
+    f(
+        "OFF_T_MAX",
+        16.0,
+        0.1,
+        100.0,
+        "N m",
+        "body torque of a normalised offboard torque of 1",
+    ),
+    f(
+        "HOME_LAT",
+        47.397742,
+        -90.0,
+        90.0,
+        "deg",
+        "latitude of the local NED origin",
+    ),
+    f(
+        "HOME_LON",
+        8.545594,
+        -180.0,
+        180.0,
+        "deg",
+        "longitude of the local NED origin",
+    ),
+    f(
+        "HOME_ALT",
+        488.0,
+        -500.0,
+        9000.0,
+        "m",
+        "altitude (AMSL) of the local NED origin, the ground",
+    ),
 ];
 
 /// Why a parameter set or file was refused.
