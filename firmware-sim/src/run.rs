@@ -147,7 +147,10 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         used_mah: 0.0,
         current: 0.0,
     };
+    // Boot: the controller sees the sensors once before the first input, so
+    // that a client's first command meets a healthy estimate.
     let mut reading = sensors.sample(&plant);
+    fc.step(&reading);
     let start = Instant::now();
     let mut buf = [0u8; 2048];
     let mut step: u64 = 0;

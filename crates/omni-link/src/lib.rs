@@ -386,7 +386,6 @@ impl Gateway {
                 vec![MavMessage::TIMESYNC(TIMESYNC_DATA {
                     tc1: (v.t * 1e9) as i64,
                     ts1: t.ts1,
-                    ..Default::default()
                 })]
             }
             _ => vec![],
@@ -778,7 +777,6 @@ impl Gateway {
                     rollspeed: e.rates.x as f32,
                     pitchspeed: e.rates.y as f32,
                     yawspeed: e.rates.z as f32,
-                    ..Default::default()
                 })
             }
             LOCAL_POSITION_NED_DATA::ID => {
@@ -826,7 +824,6 @@ impl Gateway {
                         * 100.0) as u16,
                     fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
                     satellites_visible: 16,
-                    ..Default::default()
                 })
             }
             HOME_POSITION_DATA::ID => {
@@ -870,7 +867,6 @@ impl Gateway {
                 velocity_covariance: [f32::NAN; 21],
                 frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
                 child_frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
-                ..Default::default()
             }),
             ATTITUDE_TARGET_DATA::ID => {
                 let (_, a) = fc.references();
@@ -884,7 +880,6 @@ impl Gateway {
                     thrust: (fc.output().demand.fixed_rows::<3>(0).norm() / p.value("OFF_F_MAX"))
                         as f32,
                     type_mask: AttitudeTargetTypemask::empty(),
-                    ..Default::default()
                 })
             }
             POSITION_TARGET_LOCAL_NED_DATA::ID => {
@@ -930,7 +925,6 @@ impl Gateway {
                     battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
                     mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
                     battery_remaining: (v.remaining * 100.0).round() as i8,
-                    ..Default::default()
                 })
             }
             AUTOPILOT_VERSION_DATA::ID => {
@@ -1003,11 +997,7 @@ pub fn heartbeat(fc: &FlightController) -> MavMessage {
 }
 
 fn ack(command: MavCmd, result: MavResult) -> MavMessage {
-    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-        command,
-        result,
-        ..Default::default()
-    })
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })
 }
 
 /// STATUSTEXT (cut to 50 characters).
@@ -1020,7 +1010,6 @@ pub fn statustext(warning: bool, s: &str) -> MavMessage {
             MavSeverity::MAV_SEVERITY_INFO
         },
         text: text(&s),
-        ..Default::default()
     })
 }
 
