@@ -171,11 +171,8 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         };
         // Inputs of this tick.
         for (i, link) in links.iter_mut().enumerate() {
-            loop {
-                let (n, from) = match link.socket.recv_from(&mut buf) {
-                    Ok(x) => x,
-                    Err(_) => break,
-                };
+            // Until WouldBlock (or any error: a bad datagram is dropped).
+            while let Ok((n, from)) = link.socket.recv_from(&mut buf) {
                 link.peer = from;
                 tlog_write(&mut tlog, &buf[..n]);
                 for (header, msg, payload) in parse(&buf[..n]) {
