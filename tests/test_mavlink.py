@@ -46,6 +46,7 @@ class Sitl:
         assert hb is not None, "no heartbeat within 5 s"
         self.hb = hb
         self.pending = []
+        self.track = []  # (time_boot_ms, x, y, z) of every LOCAL_POSITION_NED drained
 
     def close(self):
         self.proc.terminate()
@@ -115,6 +116,8 @@ class Sitl:
             msg = self.m.recv_match(blocking=False)
             if msg is None:
                 break
+            if msg.get_type() == "LOCAL_POSITION_NED":
+                self.track.append((msg.time_boot_ms, msg.x, msg.y, msg.z))
             if msg.get_type() == kind:
                 latest = msg
             elif msg.get_type() in ("STATUSTEXT", "COMMAND_ACK", "PARAM_VALUE"):
@@ -271,7 +274,7 @@ def stream_offboard(sitl, seconds, send, hz=50.0):
         send()
         time.sleep(1.0 / hz / SPEED)
         k += 1
-        if k % 10 == 0 and sim_time(sitl) - start >= seconds:
+        if sim_time(sitl) - start >= seconds:
             return
     pytest.fail(f"the SITL did not advance {seconds} s")
 
@@ -368,30 +371,43 @@ def test_ping_timesync_and_telemetry_set(sitl):
     assert 0 < status.battery_remaining <= 100
 
 
-def test_paper_table3_flown_as_wrench_setpoints(sitl):
-    # The paper's stages (z-up body: f_z up, t_x about x) as normalised body
-    # FRD wrenches: controls = [tx, ty, tz, fx, fy, fz] / (OFF_T_MAX, OFF_F_MAX).
+def test_paper_table3_flown_as_wrench_setpoints(sitl, tmp_path):
+    """The paper's first three stages as normalised body wrenches over
+    MAVLink, against `omni-sitl sim` of the same stages through the rotors."""
     fmax, tmax = 50.0, 16.0
-    stages = [(0, 35.0, 0), (5.0, 32.5, 0), (-5.0, 29.5, 0)]
+    stages = [(0.0, 35.0, 0.0), (5.0, 32.5, 0.0), (-5.0, 29.5, 0.0)]  # paper z-up: fx, fz, tx
+
+    scenario = tmp_path / "three.toml"
+    text = (REPO / "scenarios/paper-table3.toml").read_text().replace('wrench_actuation = "ideal"', 'wrench_actuation = "rotors"')
+    scenario.write_text(text.split("[[stages]]\nname = \"+roll\"")[0])
+    csv_path = tmp_path / "three.csv"
+    proc = subprocess.run([str(sitl_binary()), "sim", scenario, "--out", csv_path], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    last = open(csv_path).read().strip().splitlines()[-1].split(",")
+    sim_x, sim_climb, sim_t = float(last[1]), float(last[3]) - 0.25, float(last[0])
+    assert abs(sim_t - 3.0) < 1e-9
+
+    def controls(fx, fz, tx):
+        # Body FRD: paper's +z up is -z; controls = [tx, ty, tz, fx, fy, fz].
+        return [tx / tmax, 0, 0, fx / fmax, 0, -fz / fmax, 0, 0]
+
     assert sitl.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
     start = sitl.position()
-    fx, fz, tx = stages[0]
-    send = lambda fx=fx, fz=fz, tx=tx: sitl.m.mav.set_actuator_control_target_send(
-        0, 0, 1, 1, [tx / tmax, 0, 0, fx / fmax, 0, -fz / fmax, 0, 0])
-    stream_offboard(sitl, 0.2, send)
+    sitl.m.mav.set_actuator_control_target_send(0, 0, 1, 1, controls(*stages[0]))
     assert sitl.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6, 0)[0] == MAV.MAV_RESULT_ACCEPTED
-    t0 = sitl.position().time_boot_ms
-    for fx, fz, tx in stages:
-        stream_offboard(sitl, 1.0, lambda fx=fx, fz=fz, tx=tx: sitl.m.mav.set_actuator_control_target_send(
-            0, 0, 1, 1, [tx / tmax, 0, 0, fx / fmax, 0, -fz / fmax, 0, 0]))
-    end = sitl.position()
-    elapsed = (end.time_boot_ms - t0) / 1000.0
-    # Robust figures: it climbed (the paper: 6.4 m in 3 s from 0.25 m; wall-
-    # clock streaming and the rotors' lag blur the exact figure), moved +x
-    # then braked, and neither rolled nor yawed.
-    climb = -(end.z - start.z)
-    assert 3.0 < climb < 8.0, (climb, elapsed)
-    assert 0.5 < end.x < 2.5, end.x
-    assert abs(end.y) < 0.1
+    t0 = sim_time(sitl)
+    for st in stages:
+        stream_offboard(sitl, 1.0, lambda st=st: sitl.m.mav.set_actuator_control_target_send(0, 0, 1, 1, controls(*st)))
+    # Where the vehicle was 3 s (its clock) after the wrench began.
+    at = min(sitl.track, key=lambda s: abs(s[0] / 1000.0 - (t0 + 3.0)))
+    assert abs(at[0] / 1000.0 - (t0 + 3.0)) < 0.06
+    climb, x = -(at[3] - start.z), at[1] - start.x
+    end = start
+    print(f"over MAVLink: x {x:.3f} m, climb {climb:.3f} m; sim: x {sim_x:.3f} m, climb {sim_climb:.3f} m")
+    # Robust figures: stage switches over the network land within a few
+    # ticks of the sim's, so the displacements agree to a few tens of cm.
+    assert abs(x - sim_x) < 0.3, (x, sim_x)
+    assert abs(climb - sim_climb) < 1.0, (climb, sim_climb)
+    assert abs(at[2] - start.y) < 0.05
     att = sitl.state("ATTITUDE")
-    assert abs(att.roll) < 0.05 and abs(att.yaw) < 0.05
+    assert abs(att.roll) < 0.05 and abs(att.pitch) < 0.05 and abs(att.yaw) < 0.05

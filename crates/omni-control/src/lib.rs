@@ -461,7 +461,8 @@ impl FlightController {
         }
     }
 
-    fn preflight(&self) -> Option<String> {
+    /// Why arming would be refused now (None: it would be accepted).
+    pub fn preflight(&self) -> Option<String> {
         if let Some(why) = self.hover.refusal(&self.vehicle) {
             return Some(why);
         }

@@ -732,9 +732,14 @@ impl Gateway {
                     | S::MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
                     | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
                     | S::MAV_SYS_STATUS_SENSOR_BATTERY;
+                let present = present | S::MAV_SYS_STATUS_PREARM_CHECK;
                 let mut health = present;
                 if fc.failed_rotors().iter().any(|f| *f) {
                     health.remove(S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS);
+                }
+                if fc.armed() || fc.preflight().is_some() {
+                    // The prearm bit says whether arming would pass now.
+                    health.remove(S::MAV_SYS_STATUS_PREARM_CHECK);
                 }
                 MavMessage::SYS_STATUS(SYS_STATUS_DATA {
                     onboard_control_sensors_present: present,

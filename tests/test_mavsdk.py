@@ -1,0 +1,119 @@
+"""System tests: MAVSDK-Python from PyPI against a real `omni-sitl run`.
+
+Both Python APIs: the classic gRPC one (`mavsdk-grpc`, `System()`, which
+starts its own mavsdk_server) and the current native one (`mavsdk`, the C
+library through ctypes). Each test starts its own SITL on a free port.
+"""
+
+import asyncio
+import math
+import subprocess
+
+import pytest
+from pymavlink import mavutil
+
+from test_mavlink import free_port
+from test_sim_plot import REPO, sitl_binary
+
+SPEED = 2.0
+
+
+def start_sitl(*ports):
+    links = []
+    for p in ports:
+        links += ["--link", f"udp://127.0.0.1:{p}"]
+    return subprocess.Popen([str(sitl_binary()), "run", "--no-default-links", *links, "--speed", str(SPEED)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
+
+
+async def first(gen, cond, timeout):
+    """The first item of an async generator meeting cond, within timeout (s)."""
+    async def scan():
+        async for item in gen:
+            if cond(item):
+                return item
+    return await asyncio.wait_for(scan(), timeout)
+
+
+def test_classic_mavsdk_takeoff_offboard_with_a_30_degree_roll_land():
+    from mavsdk_grpc import System
+    from mavsdk_grpc.offboard import PositionNedYaw
+
+    port, att_port, grpc = free_port(), free_port(), free_port()
+    sitl = start_sitl(port, att_port)
+    # MAVSDK streams the position setpoints; a pymavlink client on a second
+    # link streams the body attitude at the same time (MAVSDK's offboard
+    # plugin sends one setpoint type at a time): the SITL combines them.
+    att = mavutil.mavlink_connection(f"udpin:127.0.0.1:{att_port}", source_system=254, dialect="common")
+    # A udpin connection learns where to send from what it receives.
+    assert att.wait_heartbeat(timeout=10) is not None
+
+    async def fly():
+        drone = System(port=grpc)
+        await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{port}"), 20)
+        await first(drone.core.connection_state(), lambda s: s.is_connected, 20)
+        health = await first(drone.telemetry.health(), lambda h: h.is_armable, 20)
+        assert health.is_local_position_ok and health.is_global_position_ok and health.is_home_position_ok
+        await drone.action.set_takeoff_altitude(2.0)
+        assert abs(await drone.param.get_param_float("MIS_TAKEOFF_ALT") - 2.0) < 1e-6
+        await drone.action.arm()
+        await drone.action.takeoff()
+        await first(drone.telemetry.position_velocity_ned(), lambda p: p.position.down_m < -2.2, 30)
+
+        await drone.offboard.set_position_ned(PositionNedYaw(1.0, 1.0, -2.25, 0.0))
+        await drone.offboard.start()
+        roll = math.radians(30)
+        q = [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]
+        loop = asyncio.get_running_loop()
+        end = loop.time() + 8.0 / SPEED
+        while loop.time() < end:
+            att.mav.set_attitude_target_send(0, 1, 1, 0b111, q, 0, 0, 0, 0)
+            await asyncio.sleep(0.02)
+        pv = await first(drone.telemetry.position_velocity_ned(), lambda p: True, 5)
+        e = await first(drone.telemetry.attitude_euler(), lambda a: True, 5)
+        assert math.dist((pv.position.north_m, pv.position.east_m, pv.position.down_m), (1, 1, -2.25)) < 0.05
+        assert abs(e.roll_deg - 30.0) < 1.0 and abs(e.pitch_deg) < 1.0
+        mode = await first(drone.telemetry.flight_mode(), lambda m: True, 5)
+        assert mode.name == "OFFBOARD"
+
+        await drone.offboard.stop()
+        await drone.action.land()
+        await first(drone.telemetry.armed(), lambda a: not a, 60)
+        landed = await first(drone.telemetry.landed_state(), lambda s: True, 5)
+        assert landed.name == "ON_GROUND"
+
+    try:
+        asyncio.run(asyncio.wait_for(fly(), 120))
+    finally:
+        att.close()
+        sitl.terminate()
+        sitl.wait(timeout=10)
+
+
+def test_native_mavsdk_connect_arm_takeoff_land():
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    port = free_port()
+    sitl = start_sitl(port)
+
+    async def fly():
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        async with Mavsdk(config) as mavsdk:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            system = await mavsdk.first_autopilot(timeout_s=20.0)
+            assert system is not None, "no autopilot seen"
+            action, telemetry = ActionAsync(system), TelemetryAsync(system)
+            await first(telemetry.subscribe_health(), lambda h: h.is_armable, 20)
+            await action.arm()
+            await action.takeoff()
+            await first(telemetry.subscribe_position_velocity_ned(), lambda p: p.position.down_m < -2.2, 30)
+            await action.land()
+            await first(telemetry.subscribe_armed(), lambda a: not a, 60)
+
+    try:
+        asyncio.run(asyncio.wait_for(fly(), 120))
+    finally:
+        sitl.terminate()
+        sitl.wait(timeout=10)
