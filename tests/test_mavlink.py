@@ -6,11 +6,13 @@ MAVLink 2 over loopback. Waits have timeouts; times that matter are read
 from the vehicle's own time_boot_ms (simulation time), not the wall clock.
 """
 
+import csv
 import math
 import os
 import socket
 import struct
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -411,3 +413,56 @@ def test_paper_table3_flown_as_wrench_setpoints(sitl, tmp_path):
     assert abs(at[2] - start.y) < 0.05
     att = sitl.state("ATTITUDE")
     assert abs(att.roll) < 0.05 and abs(att.pitch) < 0.05 and abs(att.yaw) < 0.05
+
+
+def test_tlog_records_both_directions_and_pymavlink_reads_it(tmp_path):
+    tlog = tmp_path / "flight.tlog"
+    port = free_port()
+    listener = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, dialect="common")
+    proc = subprocess.Popen([str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+                             "--speed", "10", "--duration", "3", "--tlog", str(tlog)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=REPO)
+    try:
+        assert listener.wait_heartbeat(timeout=5) is not None
+        listener.mav.ping_send(4242, 3, 0, 0)
+        assert proc.wait(timeout=20) == 0, "exits by itself after --duration"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        listener.close()
+    log = mavutil.mavlink_connection(str(tlog), dialect="common")
+    counts, pings = {}, []
+    while (msg := log.recv_match()) is not None:
+        counts[msg.get_type()] = counts.get(msg.get_type(), 0) + 1
+        if msg.get_type() == "PING":
+            pings.append((msg.get_srcSystem(), msg.time_usec))
+    assert 3 <= counts.get("HEARTBEAT", 0) <= 4, counts
+    assert (255, 4242) in pings, "the message received"
+    assert (1, 4242) in pings, "and the reply sent"
+
+
+def test_demo_flight_script_flies_and_writes_its_track(tmp_path):
+    script = REPO / "gcs-scripts" / "demo_flight.py"
+    assert subprocess.run([sys.executable, script, "--help"], capture_output=True, timeout=30).returncode == 0
+    port = free_port()
+    proc = subprocess.Popen([str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+                             "--speed", "5", "--duration", "200"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO)
+    try:
+        track, png = tmp_path / "track.csv", tmp_path / "track.png"
+        run = subprocess.run([sys.executable, script, "--connect", f"udpin:127.0.0.1:{port}", "--speed", "5",
+                              "--track", track, "--plot", png], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stdout + run.stderr
+        assert "landed and disarmed" in run.stdout
+        rows = list(csv.DictReader(open(track)))
+        # The square's far corner was reached at a 45-degree roll.
+        far = [r for r in rows if abs(float(r["x"]) - 2) < 0.05 and abs(float(r["y"]) - 2) < 0.05]
+        assert far and all(abs(math.degrees(float(r["roll"])) - 45) < 2 for r in far)
+        assert png.read_bytes().startswith(b"\x89PNG")
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    # Without a SITL it fails clearly, with a non-zero exit.
+    run = subprocess.run([sys.executable, script, "--connect", f"udpin:127.0.0.1:{free_port()}", "--timeout", "1"],
+                         capture_output=True, text=True, timeout=30)
+    assert run.returncode != 0 and "no heartbeat" in run.stderr
