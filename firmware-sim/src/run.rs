@@ -17,6 +17,7 @@ use omni_control::params::Params;
 use omni_control::FlightController;
 use omni_link::{Gateway, Vitals};
 use omni_model::Vehicle;
+use omni_plant::battery::Battery;
 use omni_plant::sensors::{SensorConfig, Sensors};
 use omni_plant::{Plant, PlantConfig, State};
 
@@ -34,28 +35,6 @@ pub struct RunConfig {
     pub duration: Option<f64>,
     /// Parameter file to load at start.
     pub params: Option<PathBuf>,
-}
-
-/// Battery: 4S LiPo, 5000 mAh, drained by the rotors' shaft power (Eq. 7)
-/// through an 85 % efficient drive.
-struct Battery {
-    used_mah: f64,
-    current: f64,
-}
-
-impl Battery {
-    const CAPACITY_MAH: f64 = 5000.0;
-    fn voltage(&self) -> f64 {
-        let soc = self.remaining();
-        4.0 * (3.5 + 0.7 * soc) - 0.01 * self.current
-    }
-    fn remaining(&self) -> f64 {
-        (1.0 - self.used_mah / Battery::CAPACITY_MAH).clamp(0.0, 1.0)
-    }
-    fn drain(&mut self, power_w: f64, dt: f64) {
-        self.current = power_w / 0.85 / self.voltage().max(1.0);
-        self.used_mah += self.current * dt / 3.6;
-    }
 }
 
 struct Link {
@@ -143,10 +122,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         )),
         None => None,
     };
-    let mut battery = Battery {
-        used_mah: 0.0,
-        current: 0.0,
-    };
+    let mut battery = Battery::default();
     // Boot: the controller sees the sensors once before the first input, so
     // that a client's first command meets a healthy estimate.
     let mut reading = sensors.sample(&plant);

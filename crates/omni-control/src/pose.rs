@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Vector3};
 use omni_model::Wrench;
 
 use crate::estimator::Estimate;
-use crate::reference::{log, AttitudeRef, PositionRef};
+use crate::reference::{clamp_norm, log, AttitudeRef, PositionRef};
 
 /// PID gains and integral limits (per unit mass and per unit inertia).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,15 +46,6 @@ pub enum ForceDemand {
 pub struct PoseController {
     pos_int: Vector3<f64>,
     att_int: Vector3<f64>,
-}
-
-fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
-    let n = v.norm();
-    if n > max {
-        v * (max / n)
-    } else {
-        v
-    }
 }
 
 impl PoseController {

@@ -16,7 +16,8 @@ pub struct Shaping {
     pub accel_max: f64,
 }
 
-fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+/// v, shortened to length `max` if longer.
+pub fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     let n = v.norm();
     if n > max {
         v * (max / n)

@@ -11,6 +11,7 @@
 // `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod battery;
 pub mod sensors;
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};

@@ -1,0 +1,69 @@
+//! The flight battery: a 4S LiPo drained by the rotors' shaft power (Eq. 7)
+//! through the motor drives. Voltage falls linearly with charge used (3.5 to
+//! 4.2 V per cell) and with current through an internal resistance.
+
+/// Battery state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Battery {
+    /// Capacity, mAh.
+    pub capacity_mah: f64,
+    /// Efficiency of motors and drives, 0..1.
+    pub efficiency: f64,
+    /// Charge used, mAh.
+    pub used_mah: f64,
+    /// Present current, A.
+    pub current: f64,
+}
+
+impl Default for Battery {
+    /// 5000 mAh, 85 % efficient drives, full.
+    fn default() -> Self {
+        Battery {
+            capacity_mah: 5000.0,
+            efficiency: 0.85,
+            used_mah: 0.0,
+            current: 0.0,
+        }
+    }
+}
+
+impl Battery {
+    /// Remaining charge, 0..1.
+    pub fn remaining(&self) -> f64 {
+        (1.0 - self.used_mah / self.capacity_mah).clamp(0.0, 1.0)
+    }
+
+    /// Terminal voltage, V.
+    pub fn voltage(&self) -> f64 {
+        4.0 * (3.5 + 0.7 * self.remaining()) - 0.01 * self.current
+    }
+
+    /// Draws shaft power `power` (W) for `dt` s.
+    pub fn drain(&mut self, power: f64, dt: f64) {
+        self.current = power / self.efficiency / self.voltage().max(1.0);
+        self.used_mah += self.current * dt / 3.6;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn charge_is_the_integral_of_current() {
+        let mut b = Battery::default();
+        // 500 W for 60 s at ~16.8 V: about 35 A, 0.58 Ah.
+        for _ in 0..60_000 {
+            b.drain(500.0, 0.001);
+        }
+        let amps = 500.0 / 0.85 / b.voltage();
+        assert!((b.current - amps).abs() < 1e-9);
+        assert!(
+            (b.used_mah - 35.0 * 1000.0 / 60.0).abs() < 25.0,
+            "{}",
+            b.used_mah
+        );
+        assert!(b.remaining() < 1.0 && b.remaining() > 0.8);
+        assert!(b.voltage() < 16.8);
+    }
+}
