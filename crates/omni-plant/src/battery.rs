@@ -52,18 +52,17 @@ mod tests {
     #[test]
     fn charge_is_the_integral_of_current() {
         let mut b = Battery::default();
-        // 500 W for 60 s at ~16.8 V: about 35 A, 0.58 Ah.
+        let mut integral = 0.0;
+        // 500 W of shaft power for 60 s from a full 4S pack (16.8 V).
         for _ in 0..60_000 {
             b.drain(500.0, 0.001);
+            integral += b.current * 0.001 / 3.6;
         }
-        let amps = 500.0 / 0.85 / b.voltage();
-        assert!((b.current - amps).abs() < 1e-9);
-        assert!(
-            (b.used_mah - 35.0 * 1000.0 / 60.0).abs() < 25.0,
-            "{}",
-            b.used_mah
-        );
-        assert!(b.remaining() < 1.0 && b.remaining() > 0.8);
-        assert!(b.voltage() < 16.8);
+        assert!((b.used_mah - integral).abs() < 1e-9);
+        // P / (eta V) with V between 16.8 and the loaded voltage: 35 A.
+        assert!((34.0..37.0).contains(&b.current), "{}", b.current);
+        assert!((570.0..620.0).contains(&b.used_mah), "{}", b.used_mah);
+        assert!((b.remaining() - (1.0 - b.used_mah / 5000.0)).abs() < 1e-12);
+        assert!(b.voltage() < 16.8 - 0.7 * 4.0 * (1.0 - b.remaining()) + 1e-9);
     }
 }
