@@ -191,9 +191,13 @@ fn gains(p: &Params) -> Gains {
     }
 }
 
-/// Yaw (rad) of an attitude, ZYX Euler.
-fn yaw_of(q: &UnitQuaternion<f64>) -> f64 {
-    q.euler_angles().2
+/// Level at the yaw of an attitude (for takeoff, landing and return).
+fn level(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::Attitude(UnitQuaternion::from_euler_angles(
+        0.0,
+        0.0,
+        q.euler_angles().2,
+    ))
 }
 
 /// The flight controller.
@@ -431,11 +435,7 @@ impl FlightController {
                     return TemporarilyRejected("not flying".into());
                 }
                 self.mode = Mode::Hold;
-                self.translation = Translation::Position {
-                    position,
-                    velocity: Vector3::zeros(),
-                    acceleration: Vector3::zeros(),
-                };
+                self.translation = Translation::hold_at(position);
                 Accepted
             }
             Command::Offboard(sp) => {
@@ -536,42 +536,22 @@ impl FlightController {
         let e = *self.estimate();
         match mode {
             Mode::Hold | Mode::Loiter => {
-                self.translation = Translation::Position {
-                    position: self.pos_ref.position,
-                    velocity: Vector3::zeros(),
-                    acceleration: Vector3::zeros(),
-                };
+                self.translation = Translation::hold_at(self.pos_ref.position);
                 self.rotation = Rotation::Attitude(self.att_ref.attitude);
             }
             Mode::Takeoff => {
                 let alt = self.params.value("MIS_TAKEOFF_ALT");
                 let target = Vector3::new(e.position.x, e.position.y, self.home.z - alt);
-                self.translation = Translation::Position {
-                    position: target,
-                    velocity: Vector3::zeros(),
-                    acceleration: Vector3::zeros(),
-                };
-                self.rotation = Rotation::Attitude(UnitQuaternion::from_euler_angles(
-                    0.0,
-                    0.0,
-                    yaw_of(&e.attitude),
-                ));
+                self.translation = Translation::hold_at(target);
+                self.rotation = level(&e.attitude);
                 if self.landed == LandedState::OnGround {
                     self.landed = LandedState::Takeoff;
                 }
             }
             Mode::Land => {
                 self.touchdown = 0.0;
-                self.translation = Translation::Position {
-                    position: self.pos_ref.position,
-                    velocity: Vector3::zeros(),
-                    acceleration: Vector3::zeros(),
-                };
-                self.rotation = Rotation::Attitude(UnitQuaternion::from_euler_angles(
-                    0.0,
-                    0.0,
-                    yaw_of(&e.attitude),
-                ));
+                self.translation = Translation::hold_at(self.pos_ref.position);
+                self.rotation = level(&e.attitude);
             }
             Mode::Rtl => self.progress.rtl_phase = 0,
             Mode::Mission | Mode::Offboard => {}
@@ -776,11 +756,7 @@ impl FlightController {
                         self.say(false, "takeoff complete");
                         self.enter(Mode::Loiter);
                         // Loiter at the takeoff target, not where the reference is.
-                        self.translation = Translation::Position {
-                            position,
-                            velocity: Vector3::zeros(),
-                            acceleration: Vector3::zeros(),
-                        };
+                        self.translation = Translation::hold_at(position);
                     }
                 }
             }
@@ -870,19 +846,11 @@ impl FlightController {
             .value("RTL_RETURN_ALT")
             .max(self.home.z - e.position.z);
         let z = self.home.z - alt;
-        let hold = |p: Vector3<f64>| Translation::Position {
-            position: p,
-            velocity: Vector3::zeros(),
-            acceleration: Vector3::zeros(),
-        };
+        let hold = Translation::hold_at;
         match self.progress.rtl_phase {
             0 => {
                 self.translation = hold(Vector3::new(e.position.x, e.position.y, z));
-                self.rotation = Rotation::Attitude(UnitQuaternion::from_euler_angles(
-                    0.0,
-                    0.0,
-                    yaw_of(&e.attitude),
-                ));
+                self.rotation = level(&e.attitude);
                 self.progress.rtl_phase = 1;
             }
             1 => {
@@ -915,11 +883,7 @@ impl FlightController {
             }
             return;
         }
-        let hold = |pos: Vector3<f64>| Translation::Position {
-            position: pos,
-            velocity: Vector3::zeros(),
-            acceleration: Vector3::zeros(),
-        };
+        let hold = Translation::hold_at;
         let attitude = p.attitude;
         let item = self.mission.items[p.current];
         let mut done = false;
@@ -946,9 +910,7 @@ impl FlightController {
                 if p.timer.is_none() {
                     p.timer = Some(self.t);
                     self.translation = hold(target);
-                    self.rotation = Rotation::Attitude(attitude.unwrap_or(
-                        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_of(&e.attitude)),
-                    ));
+                    self.rotation = attitude.map_or_else(|| level(&e.attitude), Rotation::Attitude);
                     if self.landed == LandedState::OnGround {
                         self.landed = LandedState::Takeoff;
                     }
@@ -972,11 +934,7 @@ impl FlightController {
                     p.timer = Some(self.t);
                     self.touchdown = 0.0;
                     self.translation = hold(self.pos_ref.position);
-                    self.rotation = Rotation::Attitude(UnitQuaternion::from_euler_angles(
-                        0.0,
-                        0.0,
-                        yaw_of(&e.attitude),
-                    ));
+                    self.rotation = level(&e.attitude);
                 }
                 self.land_step(e, dt);
                 return;
@@ -1040,11 +998,7 @@ impl FlightController {
         let g = &self.gains;
         let force = match self.translation {
             Translation::Hold => {
-                self.translation = Translation::Position {
-                    position: self.pos_ref.position,
-                    velocity: Vector3::zeros(),
-                    acceleration: Vector3::zeros(),
-                };
+                self.translation = Translation::hold_at(self.pos_ref.position);
                 ForceDemand::Track(self.pos_ref)
             }
             Translation::Position {

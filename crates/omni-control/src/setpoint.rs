@@ -26,6 +26,17 @@ pub enum Translation {
     Hold,
 }
 
+impl Translation {
+    /// Go to and hold a position (NED, m), nothing fed forward.
+    pub fn hold_at(position: Vector3<f64>) -> Translation {
+        Translation::Position {
+            position,
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+        }
+    }
+}
+
 /// Rotational part of a setpoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Rotation {
@@ -61,11 +72,7 @@ impl Setpoint {
     /// A position and an attitude, nothing fed forward.
     pub fn pose(position: Vector3<f64>, attitude: UnitQuaternion<f64>) -> Setpoint {
         Setpoint::Pose {
-            translation: Translation::Position {
-                position,
-                velocity: Vector3::zeros(),
-                acceleration: Vector3::zeros(),
-            },
+            translation: Translation::hold_at(position),
             rotation: Rotation::Attitude(attitude),
         }
     }
