@@ -96,6 +96,9 @@ pub struct Allocator {
     /// Bounds in force: the limits, zero for failed rotors, N.
     lo: RotorVector,
     hi: RotorVector,
+    /// A thrust at or beyond these (within 1e-9 of a bound) is saturated;
+    /// failed rotors never count.
+    saturation_band: (RotorVector, RotorVector),
     failed: [bool; N_ROTORS],
     /// Pseudo-inverse of Y with failed columns removed (zero rows).
     pinv: AllocationMatrix,
@@ -134,6 +137,7 @@ impl Allocator {
             limits: (lo, hi),
             lo,
             hi,
+            saturation_band: (lo, hi),
             failed: [false; N_ROTORS],
             pinv: *vehicle.pseudo_inverse(),
             full_rank: true,
@@ -206,6 +210,23 @@ impl Allocator {
             self.lo[i] = 0.0;
             self.hi[i] = 0.0;
         }
+        let tol = 1e-9 * (self.limits.1 - self.limits.0).amax().max(1.0);
+        self.saturation_band = (
+            RotorVector::from_fn(|i, _| {
+                if self.failed[i] {
+                    f64::NEG_INFINITY
+                } else {
+                    self.lo[i] + tol
+                }
+            }),
+            RotorVector::from_fn(|i, _| {
+                if self.failed[i] {
+                    f64::INFINITY
+                } else {
+                    self.hi[i] - tol
+                }
+            }),
+        );
         let (rank, _) = omni_model::vehicle::rank(&y);
         self.full_rank = rank == 6;
         self.pinv = if self.full_rank {
@@ -223,7 +244,8 @@ impl Allocator {
         }
         let (lo, hi) = (self.lo, self.hi);
         let u = self.pinv * demand;
-        let inside = (0..N_ROTORS).all(|i| u[i] >= lo[i] && u[i] <= hi[i]);
+        // Branch-free: this is the fast path's test.
+        let inside = (0..N_ROTORS).fold(true, |ok, i| ok & (u[i] >= lo[i]) & (u[i] <= hi[i]));
         let (thrust, solved) = match self.method {
             Method::Pinv => (u.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h)), false),
             Method::Qp if inside && self.full_rank => (u, false),
@@ -232,14 +254,16 @@ impl Allocator {
         Ok(self.finish(thrust, solved))
     }
 
+    #[inline]
     fn finish(&self, thrust: RotorVector, solved: bool) -> Allocation {
         let (lo, hi) = (&self.lo, &self.hi);
         // Rounding may leave a polished thrust 1e-13 N past its bound, and a
         // failed rotor's pseudo-inverse row is zero only to rounding.
         let thrust = thrust.zip_zip_map(lo, hi, |v, l, h| v.clamp(l, h));
-        let tol = 1e-9 * (hi - lo).amax().max(1.0);
-        let saturated = (0..N_ROTORS)
-            .any(|i| !self.failed[i] && (thrust[i] >= hi[i] - tol || thrust[i] <= lo[i] + tol));
+        let (band_lo, band_hi) = &self.saturation_band;
+        let saturated = (0..N_ROTORS).fold(false, |s, i| {
+            s | (thrust[i] >= band_hi[i]) | (thrust[i] <= band_lo[i])
+        });
         let speed = self
             .speeds
             .speeds_for_thrusts(&thrust)

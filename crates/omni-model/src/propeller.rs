@@ -230,7 +230,8 @@ pub struct SpeedInverse<const N: usize> {
     q1: [f64; N],
     /// Speed limit, rad/s.
     max: [f64; N],
-    /// Newton steps: 2 reach rounding when C_T varies by under 10 %.
+    /// Newton steps, or 0 for one Halley step (enough when C_T varies by
+    /// under 10 %).
     steps: usize,
 }
 
@@ -253,7 +254,7 @@ impl<const N: usize> SpeedInverse<N> {
                 .iter()
                 .all(|p| (p.ct[1] - p.ct[0]).abs() < 0.1 * p.ct[0].min(p.ct[1]))
             {
-                2
+                0
             } else {
                 8
             },
@@ -263,8 +264,8 @@ impl<const N: usize> SpeedInverse<N> {
     /// Signed speeds (rad/s) for signed thrusts (N), unclipped.
     #[inline]
     pub fn speeds(&self, thrust: &[f64; N]) -> [f64; N] {
-        if self.steps == 2 {
-            self.speeds_with::<2>(thrust)
+        if self.steps == 0 {
+            self.speeds_with::<0>(thrust)
         } else {
             self.speeds_with::<8>(thrust)
         }
@@ -290,12 +291,24 @@ impl<const N: usize> SpeedInverse<N> {
         for i in 0..N {
             root[i] = (q[i] * self.inv_a[i]).sqrt();
         }
-        // Inside, C_T = a + b n: n = root / sqrt(1 + x), x = b n / a, to
-        // second order in x (C_T varies by a few per cent), then Newton.
+        // Inside, C_T = a + b n: n = root g with g = (1 + x g)^-1/2, x = b
+        // root / a, whose series to third order is 1 - x/2 + 5/8 x^2 - x^3
+        // (error ~x^4, 1e-5 when C_T varies by 6 %); then one Halley step
+        // (cubic convergence) reaches rounding, or, for a C_T that varies by
+        // more than 10 %, Newton steps.
         let mut n = [0.0; N];
         for i in 0..N {
             let x = self.b[i] * self.inv_a[i] * root[i];
-            n[i] = root[i] * (1.0 - 0.5 * x + 0.625 * x * x);
+            n[i] = root[i] * (1.0 - x * (0.5 - x * (0.625 - x)));
+        }
+        if STEPS == 0 {
+            for i in 0..N {
+                let (a, b, m) = (self.a[i], self.b[i], n[i]);
+                let f = (a + b * m) * m * m - q[i];
+                let d1 = m * (2.0 * a + 3.0 * b * m);
+                let d2 = 2.0 * a + 6.0 * b * m;
+                n[i] = m - 2.0 * f * d1 / (2.0 * d1 * d1 - f * d2);
+            }
         }
         for _ in 0..STEPS {
             for i in 0..N {
