@@ -162,7 +162,8 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         // Control and physics.
         reading = sensors.sample(&plant);
         let out = fc.step(&reading);
-        let events = omni_link::events(&fc.take_events());
+        let mut events = omni_link::events(&fc.take_events());
+        events.extend(gw.broadcast(&fc));
         plant.step(&out.speeds);
         battery.drain(v.power(&plant.state().rotor_speeds), dt);
         // Outputs due.

@@ -97,6 +97,8 @@ pub enum Command {
     UploadMission(MissionPlan),
     /// Start the mission from its first item (switches to AUTO.MISSION).
     StartMission,
+    /// Make item `0-based index` the one flown next (the mode is unchanged).
+    SetMissionCurrent(usize),
     /// The ground link is alive (any message from a ground station).
     LinkAlive,
 }
@@ -457,6 +459,15 @@ impl FlightController {
             Command::StartMission => {
                 self.progress = MissionProgress::default();
                 self.set_mode(Mode::Mission)
+            }
+            Command::SetMissionCurrent(i) => {
+                if i >= self.mission.items.len() {
+                    return Denied(format!("no mission item {i}"));
+                }
+                self.progress.current = i;
+                self.progress.timer = None;
+                self.progress.finished = false;
+                Accepted
             }
         }
     }

@@ -368,21 +368,20 @@ pub const SPECS: &[ParamSpec] = &[
         "N m",
         "body torque of a normalised offboard torque of 1",
     ),
-    f(
+    // Integers of 1e-7 degree: a REAL32 latitude would be 0.1 m coarse.
+    i(
         "HOME_LAT",
-        47.397742,
-        -90.0,
-        90.0,
-        "deg",
-        "latitude of the local NED origin",
+        473977420.0,
+        -900000000.0,
+        900000000.0,
+        "latitude of the local NED origin, 1e-7 deg",
     ),
-    f(
+    i(
         "HOME_LON",
-        8.545594,
-        -180.0,
-        180.0,
-        "deg",
-        "longitude of the local NED origin",
+        85455940.0,
+        -1800000000.0,
+        1800000000.0,
+        "longitude of the local NED origin, 1e-7 deg",
     ),
     f(
         "HOME_ALT",

@@ -17,6 +17,8 @@ use omni_control::setpoint::{Rotation, Setpoint, Translation};
 use omni_control::{Command, CommandResult, Event, FlightController, LandedState, Mode};
 use omni_model::{RotorVector, Wrench, N_ROTORS, RPM};
 
+pub mod mission;
+
 /// Our system id.
 pub const SYSTEM_ID: u8 = 1;
 /// Our component id (autopilot).
@@ -92,6 +94,7 @@ const DEFAULT_STREAMS: &[(u32, f64)] = &[
     (ESC_STATUS_DATA::ID, 5.0),
     (ACTUATOR_OUTPUT_STATUS_DATA::ID, 5.0),
     (BATTERY_STATUS_DATA::ID, 1.0),
+    (MISSION_CURRENT_DATA::ID, 1.0),
 ];
 
 #[derive(Debug, Clone, Copy)]
@@ -132,6 +135,7 @@ pub struct Gateway {
     translation: Option<(Translation, f64)>,
     rotation: Option<(Rotation, f64)>,
     yaw: Option<(f64, f64)>,
+    mission: mission::MissionLink,
 }
 
 fn text<const N: usize>(s: &str) -> mavlink::types::CharArray<N> {
@@ -172,6 +176,7 @@ impl Gateway {
             translation: None,
             rotation: None,
             yaw: None,
+            mission: mission::MissionLink::default(),
         }
     }
 
@@ -187,8 +192,8 @@ impl Gateway {
     /// Home and NED origin (lat, lon in degrees, alt AMSL in m) from parameters.
     fn origin(p: &Params) -> (f64, f64, f64) {
         (
-            p.value("HOME_LAT"),
-            p.value("HOME_LON"),
+            p.value("HOME_LAT") * 1e-7,
+            p.value("HOME_LON") * 1e-7,
             p.value("HOME_ALT"),
         )
     }
@@ -206,7 +211,7 @@ impl Gateway {
     }
 
     /// (lat deg, lon deg, alt AMSL m) to local NED, m.
-    fn local(p: &Params, lat: f64, lon: f64, alt: f64) -> Vector3<f64> {
+    pub fn local(p: &Params, lat: f64, lon: f64, alt: f64) -> Vector3<f64> {
         let (lat0, lon0, alt0) = Gateway::origin(p);
         Vector3::new(
             (lat - lat0).to_radians() * EARTH_RADIUS,
@@ -373,6 +378,79 @@ impl Gateway {
                     c[2] * tmax,
                 );
                 self.offboard(fc, Setpoint::Wrench(w))
+            }
+            MavMessage::MISSION_COUNT(m) if for_us(m.target_system, m.target_component) => {
+                self.mission_count(link, m.count, fc, v)
+            }
+            MavMessage::MISSION_ITEM_INT(m) if for_us(m.target_system, m.target_component) => {
+                self.mission_item(link, m, fc)
+            }
+            MavMessage::MISSION_REQUEST_LIST(m) if for_us(m.target_system, m.target_component) => {
+                vec![MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                    count: self.mission.items.len() as u16,
+                    target_system: _from.system_id,
+                    target_component: _from.component_id,
+                })]
+            }
+            MavMessage::MISSION_REQUEST_INT(m) if for_us(m.target_system, m.target_component) => {
+                match self.mission.items.get(usize::from(m.seq)) {
+                    Some(it) => vec![MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                        target_system: _from.system_id,
+                        target_component: _from.component_id,
+                        ..it.clone()
+                    })],
+                    None => vec![mission::ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE)],
+                }
+            }
+            MavMessage::MISSION_REQUEST(m) if for_us(m.target_system, m.target_component) => {
+                // As PX4: a float request gets a float MISSION_ITEM.
+                match self.mission.items.get(usize::from(m.seq)) {
+                    Some(it) => vec![MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+                        param1: it.param1,
+                        param2: it.param2,
+                        param3: it.param3,
+                        param4: it.param4,
+                        x: if matches!(it.frame, MavFrame::MAV_FRAME_LOCAL_NED) {
+                            it.x as f32 * 1e-4
+                        } else {
+                            (f64::from(it.x) * 1e-7) as f32
+                        },
+                        y: if matches!(it.frame, MavFrame::MAV_FRAME_LOCAL_NED) {
+                            it.y as f32 * 1e-4
+                        } else {
+                            (f64::from(it.y) * 1e-7) as f32
+                        },
+                        z: it.z,
+                        seq: it.seq,
+                        command: it.command,
+                        target_system: _from.system_id,
+                        target_component: _from.component_id,
+                        frame: it.frame,
+                        current: it.current,
+                        autocontinue: it.autocontinue,
+                    })],
+                    None => vec![mission::ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE)],
+                }
+            }
+            MavMessage::MISSION_CLEAR_ALL(m) if for_us(m.target_system, m.target_component) => {
+                fc.command(Command::UploadMission(
+                    omni_control::mission::MissionPlan::default(),
+                ));
+                self.mission.items.clear();
+                self.mission.reached_told = 0;
+                vec![mission::ack(MavMissionResult::MAV_MISSION_ACCEPTED)]
+            }
+            MavMessage::MISSION_SET_CURRENT(m)
+                if m.target_system == SYSTEM_ID || m.target_system == 0 =>
+            {
+                match fc.command(Command::SetMissionCurrent(usize::from(m.seq))) {
+                    CommandResult::Accepted => {
+                        vec![MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                            seq: m.seq,
+                        })]
+                    }
+                    _ => vec![statustext(true, &format!("no mission item {}", m.seq))],
+                }
             }
             MavMessage::PING(p) if p.target_system == 0 && p.target_component == 0 => {
                 vec![MavMessage::PING(PING_DATA {
@@ -578,6 +656,10 @@ impl Gateway {
                 }
             }
             MAV_CMD_NAV_LAND => fc.command(Command::Land),
+            MAV_CMD_MISSION_START => {
+                self.mission.reached_told = 0;
+                fc.command(Command::StartMission)
+            }
             MAV_CMD_NAV_RETURN_TO_LAUNCH => fc.command(Command::ReturnToLaunch),
             MAV_CMD_DO_SET_MODE => {
                 let base = p[0] as u32;
@@ -648,6 +730,101 @@ impl Gateway {
         out
     }
 
+    fn mission_count(
+        &mut self,
+        link: usize,
+        count: u16,
+        fc: &mut FlightController,
+        v: &Vitals,
+    ) -> Vec<MavMessage> {
+        if count == 0 {
+            fc.command(Command::UploadMission(
+                omni_control::mission::MissionPlan::default(),
+            ));
+            self.mission.items.clear();
+            self.mission.upload = None;
+            return vec![mission::ack(MavMissionResult::MAV_MISSION_ACCEPTED)];
+        }
+        self.mission.upload = Some(mission::Upload {
+            link,
+            count,
+            items: Vec::new(),
+            asked: v.t,
+            retries: 0,
+        });
+        vec![mission::request(0)]
+    }
+
+    fn mission_item(
+        &mut self,
+        link: usize,
+        it: &MISSION_ITEM_INT_DATA,
+        fc: &mut FlightController,
+    ) -> Vec<MavMessage> {
+        let Some(up) = self.mission.upload.as_mut().filter(|u| u.link == link) else {
+            return vec![];
+        };
+        if usize::from(it.seq) != up.items.len() {
+            // Out of order (a retry crossed a reply): ask again for the one we need.
+            return vec![mission::request(up.items.len() as u16)];
+        }
+        up.items.push(it.clone());
+        up.retries = 0;
+        if up.items.len() < usize::from(up.count) {
+            return vec![mission::request(up.items.len() as u16)];
+        }
+        let items = std::mem::take(&mut up.items);
+        self.mission.upload = None;
+        let home_z = if fc.armed() {
+            fc.home().z
+        } else {
+            fc.estimate().position.z
+        };
+        match mission::plan(&items, fc.params(), home_z) {
+            Ok(plan) => match fc.command(Command::UploadMission(plan)) {
+                CommandResult::Accepted => {
+                    self.mission.items = items;
+                    self.mission.reached_told = 0;
+                    vec![mission::ack(MavMissionResult::MAV_MISSION_ACCEPTED)]
+                }
+                CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
+                    vec![
+                        statustext(true, &format!("mission refused: {why}")),
+                        mission::ack(MavMissionResult::MAV_MISSION_INVALID),
+                    ]
+                }
+            },
+            Err(result) => vec![
+                statustext(true, &format!("mission refused: {result:?}")),
+                mission::ack(result),
+            ],
+        }
+    }
+
+    /// Mission progress for every link: MISSION_ITEM_REACHED for each item
+    /// reached since the last call, MISSION_CURRENT when it changes.
+    pub fn broadcast(&mut self, fc: &FlightController) -> Vec<MavMessage> {
+        let p = fc.mission_progress();
+        let mut out = Vec::new();
+        if p.reached.len() < self.mission.reached_told {
+            self.mission.reached_told = 0;
+        }
+        for &seq in &p.reached[self.mission.reached_told..] {
+            out.push(MavMessage::MISSION_ITEM_REACHED(
+                MISSION_ITEM_REACHED_DATA { seq: seq as u16 },
+            ));
+        }
+        self.mission.reached_told = p.reached.len();
+        let current = p.current as u16;
+        if self.mission.current_told != Some(current) && !self.mission.items.is_empty() {
+            self.mission.current_told = Some(current);
+            out.push(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                seq: current,
+            }));
+        }
+        out
+    }
+
     /// Sets a stream's interval: microseconds, 0 default, -1 off.
     fn set_interval(&mut self, link: usize, id: u32, us: f32) -> bool {
         let Some(default) = DEFAULT_STREAMS
@@ -699,6 +876,20 @@ impl Gateway {
                 out.extend(esc_status(v));
             } else if let Some(m) = self.message(id, fc, v) {
                 out.push(m);
+            }
+        }
+        if let Some(up) = self.mission.upload.as_mut().filter(|u| u.link == link) {
+            if v.t - up.asked > mission::RETRY_S {
+                up.asked = v.t;
+                up.retries += 1;
+                if up.retries > mission::RETRIES {
+                    self.mission.upload = None;
+                    out.push(mission::ack(
+                        MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                    ));
+                } else {
+                    out.push(mission::request(up.items.len() as u16));
+                }
             }
         }
         if let Some(i) = self.links[link].params_next {
@@ -932,10 +1123,14 @@ impl Gateway {
                     battery_remaining: (v.remaining * 100.0).round() as i8,
                 })
             }
+            MISSION_CURRENT_DATA::ID => MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                seq: fc.mission_progress().current as u16,
+            }),
             AUTOPILOT_VERSION_DATA::ID => {
                 use MavProtocolCapability as C;
                 MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
                     capabilities: C::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                        | C::MAV_PROTOCOL_CAPABILITY_MISSION_INT
                         | C::MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                         | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                         | C::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
