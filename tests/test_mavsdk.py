@@ -117,3 +117,47 @@ def test_native_mavsdk_connect_arm_takeoff_land():
     finally:
         sitl.terminate()
         sitl.wait(timeout=10)
+
+
+def test_classic_mavsdk_mission_plugin_uploads_and_finishes_a_mission():
+    from mavsdk_grpc import System
+    from mavsdk_grpc.mission import MissionItem, MissionPlan
+
+    port, grpc = free_port(), free_port()
+    sitl = start_sitl(port)
+    lat0, lon0 = 47.397742, 8.545594
+
+    def wp(north, east, alt):
+        lat = lat0 + math.degrees(north / 6378137.0)
+        lon = lon0 + math.degrees(east / (6378137.0 * math.cos(math.radians(lat0))))
+        return MissionItem(lat, lon, alt, 2.0, False, float("nan"), float("nan"),
+                           MissionItem.CameraAction.NONE, 0.5, float("nan"), 0.2, float("nan"),
+                           float("nan"), MissionItem.VehicleAction.NONE)
+
+    async def fly():
+        drone = System(port=grpc)
+        await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{port}"), 20)
+        await first(drone.core.connection_state(), lambda s: s.is_connected, 20)
+        await first(drone.telemetry.health(), lambda h: h.is_armable, 20)
+        plan = MissionPlan([wp(0, 0, 2.0), wp(2.0, 0, 2.0), wp(2.0, 2.0, 2.5)])
+        await drone.mission.set_return_to_launch_after_mission(False)
+        await drone.mission.upload_mission(plan)
+        downloaded = await drone.mission.download_mission()
+        assert len(downloaded.mission_items) == 3
+        for a, b in zip(plan.mission_items, downloaded.mission_items):
+            assert abs(a.latitude_deg - b.latitude_deg) < 1e-7 and abs(a.relative_altitude_m - b.relative_altitude_m) < 1e-3
+        await drone.action.arm()
+        await drone.mission.start_mission()
+        progress = await first(drone.mission.mission_progress(), lambda p: p.current == p.total, 60)
+        assert progress.total == 3
+        assert await drone.mission.is_mission_finished()
+        pv = await first(drone.telemetry.position_velocity_ned(), lambda p: True, 5)
+        assert math.dist((pv.position.north_m, pv.position.east_m), (2.0, 2.0)) < 0.3
+        await drone.action.land()
+        await first(drone.telemetry.armed(), lambda a: not a, 60)
+
+    try:
+        asyncio.run(asyncio.wait_for(fly(), 150))
+    finally:
+        sitl.terminate()
+        sitl.wait(timeout=10)

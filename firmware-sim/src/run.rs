@@ -173,6 +173,12 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
             }
         }
         step += 1;
+        // Flush the tlog ten times a second, so that a killed SITL loses little.
+        if step.is_multiple_of(100) {
+            if let Some(w) = tlog.as_mut() {
+                let _ = w.flush();
+            }
+        }
         // Pace: simulation time runs `speed` times faster than wall time.
         let due = Duration::from_secs_f64(step as f64 * dt / cfg.speed);
         let now = start.elapsed();

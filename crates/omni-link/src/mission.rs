@@ -150,6 +150,10 @@ pub fn convert(
                 yaw: f64::from(p[0]).to_radians(),
             }
         }
+        MAV_CMD_NAV_DELAY if p[0] >= 0.0 && finite(p[0]) => MissionItem::Delay {
+            seconds: f64::from(p[0]),
+        },
+        MAV_CMD_NAV_DELAY => return Err(MAV_MISSION_INVALID_PARAM1),
         MAV_CMD_CONDITION_DELAY => {
             if !(finite(p[0]) && p[0] >= 0.0) {
                 return Err(MAV_MISSION_INVALID_PARAM1);
