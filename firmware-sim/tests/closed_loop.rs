@@ -210,9 +210,20 @@ fn take_off_hold_land_and_disarm_with(s: Scenario) {
     ] {
         assert!(texts.contains(&want), "{want} in {texts:?}");
     }
-    // Touchdown without bouncing: never below the ground, no climb after.
     let land_t = out.events.iter().find(|(_, e)| e == "landed").unwrap().0;
     assert!(land_t < 18.0);
+    // Sitting on the ground while touchdown is confirmed, the rotors must not
+    // push it into the ground: no rotor near its limit (35,000 rpm) then.
+    let down_t = rows
+        .iter()
+        .find(|r| r.t > 9.5 && (r.position[2] + 0.25).abs() < 1e-9)
+        .unwrap()
+        .t;
+    let worst = between(&rows, down_t, land_t)
+        .flat_map(|r| r.rpm.iter().map(|n| n.abs()))
+        .fold(0.0, f64::max);
+    println!("touchdown at {down_t:.2} s, landed at {land_t:.2} s, fastest rotor meanwhile {worst:.0} rpm");
+    assert!(worst < 25_000.0, "{worst} rpm");
 }
 
 #[test]

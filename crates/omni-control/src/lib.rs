@@ -615,6 +615,16 @@ impl FlightController {
                 )
             }
         };
+        // Landing: never push the vehicle into the ground (once it sits
+        // there the position loop would ask for full downward thrust).
+        let demand = if self.landed == LandedState::Landing {
+            let mut f = e.attitude * demand.fixed_rows::<3>(0).into_owned();
+            f.z = f.z.min(0.0);
+            let f = e.attitude.inverse_transform_vector(&f);
+            Wrench::new(f.x, f.y, f.z, demand[3], demand[4], demand[5])
+        } else {
+            demand
+        };
         let out = match self.alloc.allocate(&demand) {
             Ok(a) => Output {
                 speeds: a.speed,
@@ -839,7 +849,7 @@ impl FlightController {
             if self.progress.current < self.mission.items.len()
                 && matches!(
                     self.mission.items[self.progress.current],
-                    MissionItem::Land | MissionItem::ReturnToLaunch
+                    MissionItem::Land { .. } | MissionItem::ReturnToLaunch
                 )
             {
                 let i = self.progress.current;
@@ -940,12 +950,25 @@ impl FlightController {
                 }
                 done = self.t - since >= seconds;
             }
-            MissionItem::Land => {
+            MissionItem::Land { at } => {
                 if p.timer.is_none() {
                     p.timer = Some(self.t);
+                    p.rtl_phase = 0;
                     self.touchdown = 0.0;
-                    self.translation = hold(self.pos_ref.position);
+                    let over = at.map_or(self.pos_ref.position, |a| {
+                        Vector3::new(a.x, a.y, self.pos_ref.position.z)
+                    });
+                    self.translation = hold(over);
                     self.rotation = level(&e.attitude);
+                }
+                // Fly over the landing point first (phase 0), then descend.
+                if p.rtl_phase == 0 {
+                    if let Translation::Position { position, .. } = self.translation {
+                        if (e.position - position).norm() < 0.1 && e.velocity.norm() < 0.2 {
+                            self.progress.rtl_phase = 1;
+                        }
+                    }
+                    return;
                 }
                 self.land_step(e, dt);
                 return;

@@ -24,8 +24,12 @@ pub enum MissionItem {
         /// Altitude above home, m.
         altitude: f64,
     },
-    /// Land where the vehicle is, then disarm.
-    Land,
+    /// Land, then disarm: first over `at` (NED, m; its z is ignored) if
+    /// given, else where the vehicle is.
+    Land {
+        /// Where to land, NED (horizontal part used).
+        at: Option<Vector3<f64>>,
+    },
     /// Hold position for a time, s.
     LoiterTime {
         /// Seconds.

@@ -95,7 +95,7 @@ fn a_mission_is_flown_item_by_item_with_its_attitude_leg() {
                 repeat: 1,
             },
             MissionItem::Delay { seconds: 1.0 },
-            MissionItem::Land,
+            MissionItem::Land { at: None },
         ],
     };
     assert_eq!(
@@ -315,4 +315,28 @@ fn geofence_breach_returns() {
     assert!(sim.said("failsafe (geofence): Rtl").is_some());
     let furthest = 3.2;
     assert!(sim.position().xy().norm() < furthest, "{}", sim.position());
+}
+
+#[test]
+fn a_land_item_with_a_position_flies_there_first() {
+    let mut sim = Sim::new();
+    let plan = MissionPlan {
+        items: vec![
+            MissionItem::Takeoff { altitude: 2.0 },
+            MissionItem::Land {
+                at: Some(Vector3::new(3.0, -1.0, 0.0)),
+            },
+        ],
+    };
+    sim.fc.command(Command::UploadMission(plan));
+    sim.fc.command(Command::Arm { force: false });
+    sim.fc.command(Command::StartMission);
+    sim.run(25.0, |_| {});
+    assert!(!sim.fc.armed(), "{:?}", sim.events);
+    let p = sim.position();
+    assert!(
+        (p.xy() - Vector3::new(3.0, -1.0, 0.0).xy()).norm() < 0.05,
+        "{p}"
+    );
+    assert!((p.z + 0.25).abs() < 1e-9);
 }

@@ -120,7 +120,14 @@ pub fn convert(
                 altitude: f64::from(it.z),
             }
         }
-        MAV_CMD_NAV_LAND => MissionItem::Land,
+        MAV_CMD_NAV_LAND => MissionItem::Land {
+            // A land point with a position is flown to first, as PX4 does.
+            at: if it.x != 0 || it.y != 0 {
+                Some(position()?)
+            } else {
+                None
+            },
+        },
         MAV_CMD_NAV_RETURN_TO_LAUNCH => MissionItem::ReturnToLaunch,
         MAV_CMD_NAV_LOITER_TIME => {
             if !(finite(p[0]) && p[0] >= 0.0) {
