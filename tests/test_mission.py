@@ -137,3 +137,54 @@ def test_mission_flown_item_by_item_with_the_attitude_leg(sitl):
     assert math.dist((pos.x, pos.y), (2.0, 2.0)) < 0.1 and abs(pos.z + 0.25) < 0.05
     ext = sitl.state("EXTENDED_SYS_STATE")
     assert ext.landed_state == MAV.MAV_LANDED_STATE_ON_GROUND
+
+
+def test_upload_survives_a_lost_item_by_retrying(sitl):
+    items = plan()
+    sitl.m.mav.mission_count_send(1, 1, len(items), 0)
+    dropped, requests = False, []
+    end = time.time() + 15
+    while time.time() < end:
+        msg = sitl.m.recv_match(type=["MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True, timeout=1)
+        if msg is None:
+            continue
+        if msg.get_type() == "MISSION_ACK":
+            assert msg.type == MAV.MAV_MISSION_ACCEPTED
+            break
+        requests.append(msg.seq)
+        if msg.seq == 2 and not dropped:
+            dropped = True  # as if the item were lost on the way
+            continue
+        sitl.m.mav.send(items[msg.seq])
+    else:
+        pytest.fail("upload did not finish")
+    assert requests.count(2) >= 2, "item 2 asked for again"
+    assert len(download(sitl)) == len(items)
+
+
+def test_pause_into_hold_and_resume(sitl):
+    assert upload(sitl, plan()) == MAV.MAV_MISSION_ACCEPTED
+    assert sitl.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
+    assert sitl.command(MAV.MAV_CMD_MISSION_START)[0] == MAV.MAV_RESULT_ACCEPTED
+    sitl.recv("MISSION_ITEM_REACHED", timeout=30, cond=lambda m: m.seq == 0)
+    # Pause on the way to item 1: the vehicle holds where it is.
+    assert sitl.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3)[0] == MAV.MAV_RESULT_ACCEPTED
+    t0 = sim_time(sitl)
+    while sim_time(sitl) - t0 < 1.0:
+        time.sleep(0.05)
+    a = sitl.position()
+    t1 = sim_time(sitl)
+    while sim_time(sitl) - t1 < 2.0:
+        time.sleep(0.05)
+    b = sitl.position()
+    assert math.dist((a.x, a.y, a.z), (b.x, b.y, b.z)) < 0.02, "held while paused"
+    assert sitl.state("MISSION_CURRENT").seq == 1
+    # Resume: on from item 1, to the end.
+    assert sitl.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 4)[0] == MAV.MAV_RESULT_ACCEPTED
+    reached = []
+    end = time.time() + 60
+    while time.time() < end and 5 not in reached:
+        msg = sitl.next(0.5)
+        if msg is not None and msg.get_type() == "MISSION_ITEM_REACHED" and msg.seq not in reached:
+            reached.append(msg.seq)
+    assert reached == [1, 2, 3, 4, 5], reached
