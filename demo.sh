@@ -3,9 +3,10 @@
 # scenario headless on the embedded default vehicle, draw the paper's
 # Figures 2-11, fly the closed-loop scenarios (take off and land, steps,
 # attitude flips at a fixed position, a disturbance, a rotor failure) and
-# plot them, start `omni-sitl run` and fly it over MAVLink with a pymavlink
-# script (a square at a 45-degree roll; tlog, track and plot written), and
-# analyse what the vehicle can do (with its force map).
+# plot them, start `omni-sitl run` and fly it over MAVLink with the
+# ground-station scripts (a mission whose legs are flown at a 45-degree roll,
+# then an offboard square; tlog and plots written), and analyse what the
+# vehicle can do (with its force map).
 # Output goes to ./out (or the folder given as $1).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -26,16 +27,20 @@ for s in takeoff-land steps attitude-steps disturbance rotor-failure; do
   "$python" gcs-scripts/plot_sim.py "$out/$s.csv" --scenario "scenarios/$s.toml" --out "$out/$s" >/dev/null
 done
 
-echo "== over MAVLink: omni-sitl run, flown by a pymavlink script =="
+echo "== over MAVLink: omni-sitl run, flown by the ground-station scripts =="
 port=24560
-"$bin" run --speed 4 --no-default-links --link "udp://127.0.0.1:$port" --tlog "$out/demo.tlog" --duration 300 &
+"$bin" run --speed 4 --no-default-links --link "udp://127.0.0.1:$port" --tlog "$out/demo.tlog" --duration 600 &
 sitl=$!
 trap 'kill $sitl 2>/dev/null || true' EXIT
+echo "-- a mission (gcs-scripts/plans/demo.plan): legs flown at a 45-degree roll"
+"$python" gcs-scripts/mission.py gcs-scripts/plans/demo.plan --connect "udpin:127.0.0.1:$port" --speed 4
+echo "-- offboard: a square at a 45-degree roll, yawing round"
 "$python" gcs-scripts/demo_flight.py --connect "udpin:127.0.0.1:$port" --speed 4 \
   --track "$out/demo_track.csv" --plot "$out/demo_track.png"
 kill $sitl 2>/dev/null || true
 wait $sitl 2>/dev/null || true
 trap - EXIT
+"$python" gcs-scripts/plot_tlog.py "$out/demo.tlog" --out "$out/demo-tlog"
 
 echo "== hover allocation of the default vehicle (body FRD, z down) =="
 "$bin" alloc --wrench 0,0,-29.41995,0,0,0
