@@ -65,9 +65,7 @@ def fly(args):
     p, a = v.state("LOCAL_POSITION_NED"), v.state("ATTITUDE")
     print(f"  figure done: largest distance from the moving setpoint {worst[0]:.2f} m; now at "
           f"({p.x:.2f}, {p.y:.2f}, {p.z:.2f}) m NED, roll {omnigcs.deg(a.roll):.1f} deg", flush=True)
-    print("landing", flush=True)
-    v.set_mode("LAND")
-    v.wait_disarmed(args.timeout + 60 / args.speed)
+    v.land(args.timeout + 60 / args.speed)
     print("  landed and disarmed", flush=True)
 
 

@@ -29,9 +29,7 @@ def fly(args):
                  args.timeout + args.hold / args.speed, types="ATTITUDE")
     pos = v.state("LOCAL_POSITION_NED")
     print(f"  held at ({pos.x:.2f}, {pos.y:.2f}, {pos.z:.2f}) m NED, mode {v.mode()}", flush=True)
-    print("landing", flush=True)
-    v.set_mode("LAND")
-    v.wait_disarmed(args.timeout + 60 / args.speed)
+    v.land(args.timeout + 60 / args.speed)
     pos = v.state("LOCAL_POSITION_NED")
     ext = v.state("EXTENDED_SYS_STATE")
     print(f"  landed and disarmed at ({pos.x:.2f}, {pos.y:.2f}, {pos.z:.2f}) m NED, landed state "

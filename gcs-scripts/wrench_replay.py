@@ -45,9 +45,7 @@ def fly(args):
               flush=True)
     if args.no_land:
         return
-    print("landing", flush=True)
-    v.set_mode("LAND")
-    v.wait_disarmed(args.timeout + 60 / args.speed)
+    v.land(args.timeout + 60 / args.speed)
     print("  landed and disarmed", flush=True)
 
 

@@ -209,6 +209,12 @@ class Link:
                                and not m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED,
                                "disarm", timeout, types="HEARTBEAT")
 
+    def land(self, timeout=None):
+        """AUTO.LAND, then waits for the disarm that follows touchdown."""
+        print("landing", flush=True)
+        self.set_mode("LAND")
+        self.wait_disarmed(timeout)
+
     def takeoff(self, altitude, timeout=None, tolerance=0.05):
         """Sets MIS_TAKEOFF_ALT, NAV_TAKEOFF, waits until at `altitude` m above the ground."""
         self.param_set("MIS_TAKEOFF_ALT", altitude)
