@@ -286,3 +286,15 @@ fn arming_is_refused_when_the_vehicle_cannot_hover() {
         refused.1
     );
 }
+
+#[test]
+fn the_same_scenario_flies_bit_identically_twice() {
+    // Noise on: the seeded generator too must repeat exactly.
+    let s = noisy(load("attitude-steps"));
+    let (a, _) = fly(&s);
+    let (b, _) = fly(&s);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.csv(), y.csv(), "t = {}", x.t);
+    }
+}
