@@ -430,7 +430,7 @@ impl FlightController {
             Command::Land => self.set_mode(Mode::Land),
             Command::ReturnToLaunch => self.set_mode(Mode::Rtl),
             Command::Reposition { position } => {
-                if !position.iter().all(|v| v.is_finite()) {
+                if !position.iter().all(|v| v.is_finite()) || position.norm() > 1e4 {
                     return Denied("position is not finite".into());
                 }
                 if !self.armed || self.landed == LandedState::OnGround {
@@ -441,9 +441,9 @@ impl FlightController {
                 Accepted
             }
             Command::Offboard(sp) => {
-                if !sp.is_finite() {
-                    self.say(true, "offboard setpoint refused: not finite");
-                    return Denied("setpoint is not finite".into());
+                if let Some(why) = sp.refusal() {
+                    self.say(true, format!("offboard setpoint refused: {why}"));
+                    return Denied(format!("setpoint is {why}"));
                 }
                 self.offboard = Some((sp, self.t));
                 Accepted

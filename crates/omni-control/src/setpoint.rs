@@ -77,6 +77,48 @@ impl Setpoint {
         }
     }
 
+    /// Why the setpoint is refused, or None: every number finite and inside
+    /// broad physical bounds (position within 10 km, speed 100 m/s,
+    /// acceleration 100 m/s^2, rates 50 rad/s, force 10 kN, torque 1 kN m, a
+    /// unit quaternion). The vehicle's own limits shape what it then flies.
+    pub fn refusal(&self) -> Option<&'static str> {
+        if !self.is_finite() {
+            return Some("not finite");
+        }
+        let within = |x: &Vector3<f64>, max: f64| x.norm() <= max;
+        let ok = match self {
+            Setpoint::Wrench(w) => {
+                w.fixed_rows::<3>(0).norm() <= 1e4 && w.fixed_rows::<3>(3).norm() <= 1e3
+            }
+            Setpoint::Pose {
+                translation,
+                rotation,
+            } => {
+                let t = match translation {
+                    Translation::Position {
+                        position,
+                        velocity,
+                        acceleration,
+                    } => {
+                        within(position, 1e4)
+                            && within(velocity, 100.0)
+                            && within(acceleration, 100.0)
+                    }
+                    Translation::Velocity(x) => within(x, 100.0),
+                    Translation::BodyForce(x) => within(x, 1e4),
+                    Translation::Hold => true,
+                };
+                let r = match rotation {
+                    Rotation::Attitude(q) => (q.coords.norm() - 1.0).abs() < 1e-6,
+                    Rotation::Rates(x) => within(x, 50.0),
+                    Rotation::Hold => true,
+                };
+                t && r
+            }
+        };
+        (!ok).then_some("out of range")
+    }
+
     /// Whether every number in it is finite (non-finite setpoints are refused).
     pub fn is_finite(&self) -> bool {
         let v = |x: &Vector3<f64>| x.iter().all(|c| c.is_finite());

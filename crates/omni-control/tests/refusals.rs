@@ -98,3 +98,36 @@ proptest! {
         prop_assert_eq!(fc.params(), &before);
     }
 }
+
+#[test]
+fn absurd_finite_setpoints_are_refused_too() {
+    let v = Vehicle::paper_default();
+    let mut fc = FlightController::new(&v, Params::default());
+    let far = Setpoint::pose(Vector3::new(1e6, 0.0, -2.0), UnitQuaternion::identity());
+    let fast = Setpoint::Pose {
+        translation: Translation::Velocity(Vector3::new(0.0, 500.0, 0.0)),
+        rotation: Rotation::Hold,
+    };
+    let spin = Setpoint::Pose {
+        translation: Translation::Hold,
+        rotation: Rotation::Rates(Vector3::new(0.0, 0.0, 1e3)),
+    };
+    let shove = Setpoint::Wrench(Wrench::new(1e6, 0.0, 0.0, 0.0, 0.0, 0.0));
+    let skew = Setpoint::Pose {
+        translation: Translation::Hold,
+        rotation: Rotation::Attitude(UnitQuaternion::new_unchecked(Quaternion::new(
+            2.0, 0.0, 0.0, 0.0,
+        ))),
+    };
+    for sp in [far, fast, spin, shove, skew] {
+        match fc.command(Command::Offboard(sp)) {
+            CommandResult::Denied(why) => assert!(why.contains("out of range"), "{why}"),
+            other => panic!("{sp:?}: {other:?}"),
+        }
+    }
+    let ok = Setpoint::pose(
+        Vector3::new(100.0, -50.0, -20.0),
+        UnitQuaternion::from_euler_angles(3.0, 1.0, -2.0),
+    );
+    assert_eq!(fc.command(Command::Offboard(ok)), CommandResult::Accepted);
+}
