@@ -48,6 +48,9 @@ pub enum Rotation {
     Hold,
 }
 
+/// A setpoint's vectors with their length bounds, and its quaternion.
+type Parts = ([(Vector3<f64>, f64); 4], Option<UnitQuaternion<f64>>);
+
 /// A complete setpoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Setpoint {
@@ -77,6 +80,45 @@ impl Setpoint {
         }
     }
 
+    /// Its vectors, each with the largest length allowed, and its attitude
+    /// quaternion if any (unused slots: zero with bound 1).
+    fn parts(&self) -> Parts {
+        let none = (Vector3::zeros(), 1.0);
+        let mut v = [none; 4];
+        let mut quaternion = None;
+        match self {
+            Setpoint::Wrench(w) => {
+                v[0] = (w.fixed_rows::<3>(0).into_owned(), 1e4);
+                v[1] = (w.fixed_rows::<3>(3).into_owned(), 1e3);
+            }
+            Setpoint::Pose {
+                translation,
+                rotation,
+            } => {
+                match *translation {
+                    Translation::Position {
+                        position,
+                        velocity,
+                        acceleration,
+                    } => {
+                        v[0] = (position, 1e4);
+                        v[1] = (velocity, 100.0);
+                        v[2] = (acceleration, 100.0);
+                    }
+                    Translation::Velocity(x) => v[0] = (x, 100.0),
+                    Translation::BodyForce(x) => v[0] = (x, 1e4),
+                    Translation::Hold => {}
+                }
+                match *rotation {
+                    Rotation::Attitude(q) => quaternion = Some(q),
+                    Rotation::Rates(x) => v[3] = (x, 50.0),
+                    Rotation::Hold => {}
+                }
+            }
+        }
+        (v, quaternion)
+    }
+
     /// Why the setpoint is refused, or None: every number finite and inside
     /// broad physical bounds (position within 10 km, speed 100 m/s,
     /// acceleration 100 m/s^2, rates 50 rad/s, force 10 kN, torque 1 kN m, a
@@ -85,65 +127,16 @@ impl Setpoint {
         if !self.is_finite() {
             return Some("not finite");
         }
-        let within = |x: &Vector3<f64>, max: f64| x.norm() <= max;
-        let ok = match self {
-            Setpoint::Wrench(w) => {
-                w.fixed_rows::<3>(0).norm() <= 1e4 && w.fixed_rows::<3>(3).norm() <= 1e3
-            }
-            Setpoint::Pose {
-                translation,
-                rotation,
-            } => {
-                let t = match translation {
-                    Translation::Position {
-                        position,
-                        velocity,
-                        acceleration,
-                    } => {
-                        within(position, 1e4)
-                            && within(velocity, 100.0)
-                            && within(acceleration, 100.0)
-                    }
-                    Translation::Velocity(x) => within(x, 100.0),
-                    Translation::BodyForce(x) => within(x, 1e4),
-                    Translation::Hold => true,
-                };
-                let r = match rotation {
-                    Rotation::Attitude(q) => (q.coords.norm() - 1.0).abs() < 1e-6,
-                    Rotation::Rates(x) => within(x, 50.0),
-                    Rotation::Hold => true,
-                };
-                t && r
-            }
-        };
+        let (v, q) = self.parts();
+        let ok = v.iter().all(|(x, max)| x.norm() <= *max)
+            && q.is_none_or(|q| (q.coords.norm() - 1.0).abs() < 1e-6);
         (!ok).then_some("out of range")
     }
 
     /// Whether every number in it is finite (non-finite setpoints are refused).
     pub fn is_finite(&self) -> bool {
-        let v = |x: &Vector3<f64>| x.iter().all(|c| c.is_finite());
-        match self {
-            Setpoint::Wrench(w) => w.iter().all(|c| c.is_finite()),
-            Setpoint::Pose {
-                translation,
-                rotation,
-            } => {
-                let t = match translation {
-                    Translation::Position {
-                        position,
-                        velocity,
-                        acceleration,
-                    } => v(position) && v(velocity) && v(acceleration),
-                    Translation::Velocity(x) | Translation::BodyForce(x) => v(x),
-                    Translation::Hold => true,
-                };
-                let r = match rotation {
-                    Rotation::Attitude(q) => q.coords.iter().all(|c| c.is_finite()),
-                    Rotation::Rates(x) => v(x),
-                    Rotation::Hold => true,
-                };
-                t && r
-            }
-        }
+        let (v, q) = self.parts();
+        v.iter().all(|(x, _)| x.iter().all(|c| c.is_finite()))
+            && q.is_none_or(|q| q.coords.iter().all(|c| c.is_finite()))
     }
 }
