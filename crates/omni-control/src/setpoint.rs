@@ -66,12 +66,6 @@ pub enum Setpoint {
 }
 
 impl Setpoint {
-    /// Hold position and attitude.
-    pub const HOLD: Setpoint = Setpoint::Pose {
-        translation: Translation::Hold,
-        rotation: Rotation::Hold,
-    };
-
     /// A position and an attitude, nothing fed forward.
     pub fn pose(position: Vector3<f64>, attitude: UnitQuaternion<f64>) -> Setpoint {
         Setpoint::Pose {

@@ -313,7 +313,6 @@ impl Gateway {
                     [m.vx, m.vy, m.vz],
                     [m.afx, m.afy, m.afz],
                     m.yaw,
-                    m.yaw_rate,
                     fc,
                     v,
                 )
@@ -344,7 +343,6 @@ impl Gateway {
                     [m.vx, m.vy, m.vz],
                     [m.afx, m.afy, m.afz],
                     m.yaw,
-                    m.yaw_rate,
                     fc,
                     v,
                 )
@@ -508,7 +506,6 @@ impl Gateway {
         vel: [f32; 3],
         acc: [f32; 3],
         yaw: f32,
-        _yaw_rate: f32,
         fc: &mut FlightController,
         v: &Vitals,
     ) -> Vec<MavMessage> {
