@@ -46,9 +46,27 @@ enum Command {
         /// Stop after this many seconds of simulation time.
         #[arg(long)]
         duration: Option<f64>,
-        /// Parameter file (`NAME = value` lines) loaded at start.
+        /// Parameter file (`NAME = value` lines) loaded at start (a corrupt
+        /// one is reported and the defaults fly); MAV_CMD_PREFLIGHT_STORAGE
+        /// reads (0) and writes (1) it.
         #[arg(long)]
         params: Option<PathBuf>,
+        /// Fly this scenario (as `sim` does) with the network live; stops at its end.
+        #[arg(long, conflicts_with = "vehicle")]
+        scenario: Option<PathBuf>,
+        /// Require MAVLink 2 signing with this key (a file of 64 hex digits)
+        /// for every message that changes state; sign what is sent.
+        #[arg(long, value_name = "FILE")]
+        signing_key: Option<PathBuf>,
+        /// Write the trajectory as `sim` does (same columns, NED).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Record every received datagram with its tick, for --replay.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Feed datagrams recorded with --record at their ticks.
+        #[arg(long)]
+        replay: Option<PathBuf>,
     },
     /// Run a scenario headless (no network, as fast as possible) and write a CSV.
     Sim {
@@ -148,6 +166,11 @@ fn run(command: Command) -> anyhow::Result<()> {
             tlog,
             duration,
             params,
+            scenario,
+            signing_key,
+            out,
+            record,
+            replay,
         } => {
             let mut addrs = Vec::new();
             if !no_default_links {
@@ -157,13 +180,25 @@ fn run(command: Command) -> anyhow::Result<()> {
             for l in &links {
                 addrs.push(link_address(l)?);
             }
+            let flown = match &scenario {
+                Some(path) => Scenario::from_file(path)?,
+                None => Scenario::idle(
+                    load_vehicle(&vehicle)?,
+                    omni_control::params::Params::default(),
+                    u64::MAX,
+                ),
+            };
             firmware_sim::run::run(firmware_sim::run::RunConfig {
-                vehicle: load_vehicle(&vehicle)?,
+                scenario: flown,
                 speed,
                 links: addrs,
                 tlog,
                 duration,
                 params,
+                signing_key,
+                out,
+                record,
+                replay,
             })
         }
         Command::Alloc {

@@ -1,31 +1,38 @@
-//! `omni-sitl run`: the SITL on the network. One loop ticks plant and
-//! controller at 1 kHz in simulation time, paced against the wall clock by
-//! the speed factor. Each tick first drains every link's UDP socket (non-
-//! blocking), so what a client sent takes effect at that tick boundary, then
-//! steps the controller and the plant, then sends what is due. No threads,
-//! no async runtime: the sockets meet the core only at tick boundaries.
+//! `omni-sitl run`: the SITL on the network. It flies a scenario (by default
+//! [`Scenario::idle`]: resting, waiting for commands) through the same core
+//! tick as `omni-sitl sim`, with a shell around it that owns the network
+//! and the clock: before each tick it drains every link's UDP socket (non-
+//! blocking, at most [`DATAGRAMS_PER_TICK`] per link), so what a client sent
+//! takes effect at that tick boundary; after it, it sends what is due and
+//! sleeps until the tick's wall-clock deadline (`speed` times faster than
+//! real time). No threads, no async runtime. Inputs can be recorded with
+//! their ticks and replayed, which gives the same trajectory bit for bit.
 
-use std::io::Write;
+use std::io::{BufWriter, Read, Write};
 use std::net::{SocketAddr, UdpSocket};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
 use mavlink::common::MavMessage;
-use mavlink::{MavHeader, MavlinkVersion, Message};
-use omni_control::params::Params;
-use omni_control::FlightController;
-use omni_link::{Gateway, Vitals};
-use omni_model::Vehicle;
+use omni_control::params::{Params, SPECS};
+use omni_control::{Event as FcEvent, FlightController};
+use omni_link::{Gateway, Request, Vitals};
 use omni_plant::battery::Battery;
-use omni_plant::sensors::{SensorConfig, Sensors};
-use omni_plant::{Plant, PlantConfig, State};
+use omni_plant::sensors::Reading;
+use omni_plant::Plant;
+
+use crate::scenario::{self, Row, Scenario, Shell};
+
+/// At most this many datagrams are read per link per tick (64,000 a second
+/// at 1 kHz): a flood waits in the socket buffer instead of starving the loop.
+pub const DATAGRAMS_PER_TICK: usize = 64;
 
 /// What `omni-sitl run` was asked for.
 pub struct RunConfig {
-    /// The vehicle flown.
-    pub vehicle: Vehicle,
-    /// Simulation time per wall time.
+    /// What is flown: a scenario, or [`Scenario::idle`].
+    pub scenario: Scenario,
+    /// Simulation time per wall time; infinite: as fast as possible.
     pub speed: f64,
     /// Where each link sends until someone talks to it.
     pub links: Vec<SocketAddr>,
@@ -33,78 +40,417 @@ pub struct RunConfig {
     pub tlog: Option<PathBuf>,
     /// Stop after this much simulation time, s.
     pub duration: Option<f64>,
-    /// Parameter file to load at start.
+    /// Parameter file loaded at start, read and written by MAV_CMD_PREFLIGHT_STORAGE.
     pub params: Option<PathBuf>,
+    /// MAVLink 2 signing key file (64 hex digits).
+    pub signing_key: Option<PathBuf>,
+    /// Trajectory CSV (the columns of `omni-sitl sim`).
+    pub out: Option<PathBuf>,
+    /// Records every received datagram with its tick.
+    pub record: Option<PathBuf>,
+    /// Replays recorded datagrams at their ticks.
+    pub replay: Option<PathBuf>,
 }
 
 struct Link {
     socket: UdpSocket,
     peer: SocketAddr,
-    sequence: u8,
+    /// Nobody has talked to this link yet.
+    silent: bool,
 }
 
-fn tlog_write(tlog: &mut Option<std::io::BufWriter<std::fs::File>>, bytes: &[u8]) {
+/// One recorded input: tick, wall clock (us since the Unix epoch), link, bytes.
+struct Input {
+    step: u64,
+    unix_us: u64,
+    link: u8,
+    bytes: Vec<u8>,
+}
+
+fn unix_us() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
+}
+
+/// Input record: `step u64 | unix_us u64 | link u8 | length u16 | bytes`, little endian.
+fn write_input(w: &mut impl Write, i: &Input) -> std::io::Result<()> {
+    w.write_all(&i.step.to_le_bytes())?;
+    w.write_all(&i.unix_us.to_le_bytes())?;
+    w.write_all(&[i.link])?;
+    w.write_all(&(i.bytes.len() as u16).to_le_bytes())?;
+    w.write_all(&i.bytes)
+}
+
+fn read_inputs(path: &Path) -> anyhow::Result<Vec<Input>> {
+    let mut data = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut data))
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let mut out = Vec::new();
+    let mut at = 0usize;
+    while at < data.len() {
+        let head = data
+            .get(at..at + 19)
+            .with_context(|| format!("{}: record at byte {at} is cut short", path.display()))?;
+        let u64_at = |k: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&head[k..k + 8]);
+            u64::from_le_bytes(b)
+        };
+        let len = usize::from(u16::from_le_bytes([head[17], head[18]]));
+        let bytes = data
+            .get(at + 19..at + 19 + len)
+            .with_context(|| format!("{}: record at byte {at} is cut short", path.display()))?;
+        let input = Input {
+            step: u64_at(0),
+            unix_us: u64_at(8),
+            link: head[16],
+            bytes: bytes.to_vec(),
+        };
+        if out.last().is_some_and(|p: &Input| p.step > input.step) {
+            anyhow::bail!("{}: record at byte {at} goes back in time", path.display());
+        }
+        out.push(input);
+        at += 19 + len;
+    }
+    Ok(out)
+}
+
+/// Tick timing in real-time mode.
+#[derive(Debug, Default, Clone, Copy)]
+struct Timing {
+    /// Ticks that finished after their deadline.
+    late: u64,
+    /// Worst lateness, s.
+    worst: f64,
+    /// Busy wall time in the current window, s.
+    busy: f64,
+    /// Share of wall time busy over the last window.
+    load: f64,
+}
+
+/// The network shell around the core tick.
+struct Net {
+    links: Vec<Link>,
+    gw: Gateway,
+    speed: f64,
+    dt: f64,
+    stop_at: Option<u64>,
+    battery: Battery,
+    reading: Option<Reading>,
+    tlog: Option<BufWriter<std::fs::File>>,
+    record: Option<BufWriter<std::fs::File>>,
+    replay: std::iter::Peekable<std::vec::IntoIter<Input>>,
+    params_file: Option<PathBuf>,
+    /// The parameter file was corrupt at the last read: it is kept aside before a write.
+    params_corrupt: bool,
+    /// Told to each link's first peer.
+    boot_warnings: Vec<String>,
+    start: Instant,
+    tick_start: Instant,
+    step: u64,
+    /// Ticks done.
+    ticks: u64,
+    timing: Timing,
+    buf: Vec<u8>,
+}
+
+impl Net {
+    fn vitals(&self, t: f64) -> Vitals {
+        let r = self.reading.as_ref();
+        Vitals {
+            t,
+            gyro: r.map_or_else(Default::default, |r| r.imu.gyro),
+            accel: r.map_or_else(Default::default, |r| r.imu.accel),
+            esc: r.map_or_else(Default::default, |r| r.rotor_speeds),
+            voltage: self.battery.voltage(),
+            current: self.battery.current,
+            consumed_mah: self.battery.used_mah,
+            remaining: self.battery.remaining(),
+            load: self.timing.load,
+            late_ticks: self.timing.late,
+        }
+    }
+
+    fn send(&mut self, link: usize, msg: &MavMessage, to: Option<SocketAddr>) {
+        let bytes = self.gw.encode(link, msg, unix_us());
+        tlog_write(&mut self.tlog, &bytes);
+        if let Some(l) = self.links.get(link) {
+            // Nobody listening is normal for a SITL: ignore send errors.
+            let _ = l.socket.send_to(&bytes, to.unwrap_or(l.peer));
+        }
+    }
+
+    /// One datagram from `from` (None: replayed) on a link.
+    fn input(
+        &mut self,
+        link: usize,
+        bytes: &[u8],
+        unix_us: u64,
+        from: Option<SocketAddr>,
+        fc: &mut FlightController,
+        plant: &mut Plant,
+    ) {
+        tlog_write(&mut self.tlog, bytes);
+        if let Some(w) = self.record.as_mut() {
+            let rec = Input {
+                step: self.step,
+                unix_us,
+                link: link as u8,
+                bytes: bytes.to_vec(),
+            };
+            let _ = write_input(w, &rec);
+        }
+        let v = self.vitals(self.step as f64 * self.dt);
+        let got = self.gw.ingest(link, bytes, unix_us, fc, &v);
+        let first = got.authentic && self.links.get(link).is_some_and(|l| l.silent);
+        if got.authentic {
+            if let (Some(l), Some(from)) = (self.links.get_mut(link), from) {
+                l.peer = from;
+                l.silent = false;
+            }
+        }
+        for r in &got.replies {
+            self.send(link, r, from);
+        }
+        if first {
+            for w in self.boot_warnings.clone() {
+                self.send(link, &omni_link::statustext(true, &w), from);
+            }
+        }
+        for req in self.gw.take_requests() {
+            match req {
+                Request::Rotor { index, failed } => plant.set_rotor_failed(index, failed),
+                Request::Storage { link, action } => {
+                    let (result, text) = self.storage(action, fc);
+                    let ack = omni_link::command_ack(
+                        mavlink::common::MavCmd::MAV_CMD_PREFLIGHT_STORAGE,
+                        result.into(),
+                    );
+                    self.send(link, &ack, from);
+                    self.send(link, &omni_link::statustext(!result.is_ok(), &text), from);
+                }
+            }
+        }
+    }
+
+    /// MAV_CMD_PREFLIGHT_STORAGE: 0 read the file, 1 write it, 2 defaults.
+    fn storage(&mut self, action: u8, fc: &mut FlightController) -> (StorageResult, String) {
+        let apply = |fc: &mut FlightController, p: &Params| {
+            for (spec, value) in p.iter() {
+                // Every value of a Params is valid: set cannot fail here.
+                let _ = fc.set_param(spec.name, value);
+            }
+        };
+        if action == 2 {
+            apply(fc, &Params::default());
+            return (StorageResult::Ok, "parameters reset to defaults".into());
+        }
+        let Some(path) = self.params_file.clone() else {
+            return (
+                StorageResult::Denied,
+                "no parameter file: start with --params FILE".into(),
+            );
+        };
+        if action == 0 {
+            let mut p = fc.params().clone();
+            return match p.load(&path) {
+                Ok(n) => {
+                    apply(fc, &p);
+                    self.params_corrupt = false;
+                    (StorageResult::Ok, format!("{n} parameters read"))
+                }
+                Err(e) => {
+                    eprintln!("omni-sitl: {e}; parameters unchanged");
+                    (StorageResult::Failed, format!("read failed: {e}"))
+                }
+            };
+        }
+        let mut kept = String::new();
+        if self.params_corrupt && path.exists() {
+            let aside = path.with_extension("corrupt");
+            if let Err(e) = std::fs::rename(&path, &aside) {
+                return (
+                    StorageResult::Failed,
+                    format!("cannot keep the corrupt file aside: {e}"),
+                );
+            }
+            kept = format!("; corrupt file kept as {}", aside.display());
+        }
+        match fc.params().save(&path) {
+            Ok(()) => {
+                self.params_corrupt = false;
+                eprintln!("omni-sitl: parameters written to {}{kept}", path.display());
+                (
+                    StorageResult::Ok,
+                    format!("{} parameters written{kept}", SPECS.len()),
+                )
+            }
+            Err(e) => (StorageResult::Failed, format!("write failed: {e}")),
+        }
+    }
+}
+
+/// The result of a storage request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StorageResult {
+    Ok,
+    Denied,
+    Failed,
+}
+
+impl StorageResult {
+    fn is_ok(self) -> bool {
+        self == StorageResult::Ok
+    }
+}
+
+impl From<StorageResult> for mavlink::common::MavResult {
+    fn from(r: StorageResult) -> Self {
+        use mavlink::common::MavResult as M;
+        match r {
+            StorageResult::Ok => M::MAV_RESULT_ACCEPTED,
+            StorageResult::Denied => M::MAV_RESULT_DENIED,
+            StorageResult::Failed => M::MAV_RESULT_FAILED,
+        }
+    }
+}
+
+impl Shell for Net {
+    fn before(&mut self, step: u64, fc: &mut FlightController, plant: &mut Plant) -> bool {
+        self.step = step;
+        if self.stop_at.is_some_and(|s| step >= s) {
+            return false;
+        }
+        self.tick_start = Instant::now();
+        while let Some(i) = self.replay.next_if(|i| i.step <= step) {
+            self.input(usize::from(i.link), &i.bytes, i.unix_us, None, fc, plant);
+        }
+        let mut buf = std::mem::take(&mut self.buf);
+        for k in 0..self.links.len() {
+            for _ in 0..DATAGRAMS_PER_TICK {
+                // Until WouldBlock (or any error: a bad datagram is dropped).
+                let Ok((n, from)) = self.links[k].socket.recv_from(&mut buf) else {
+                    break;
+                };
+                self.input(k, &buf[..n], unix_us(), Some(from), fc, plant);
+            }
+        }
+        self.buf = buf;
+        true
+    }
+
+    fn after(&mut self, fc: &FlightController, plant: &Plant, reading: &Reading, said: &[FcEvent]) {
+        self.reading = Some(*reading);
+        self.battery
+            .drain(plant.vehicle().power(&plant.state().rotor_speeds), self.dt);
+        let steps = self.step + 1;
+        self.ticks = steps;
+        let t = steps as f64 * self.dt;
+        let v = self.vitals(t);
+        let mut events = omni_link::events(said);
+        events.extend(self.gw.broadcast(fc));
+        for k in 0..self.links.len() {
+            let due = self.gw.periodic(k, fc, &v);
+            for m in events.iter().chain(due.iter()) {
+                self.send(k, m, None);
+            }
+        }
+        // Flush the logs ten times a second, so that a killed SITL loses little.
+        if steps.is_multiple_of(100) {
+            for w in [self.tlog.as_mut(), self.record.as_mut()]
+                .into_iter()
+                .flatten()
+            {
+                let _ = w.flush();
+            }
+        }
+        if !self.speed.is_finite() {
+            return;
+        }
+        // Deadline: the end of this tick's slot of wall time.
+        let period = self.dt / self.speed;
+        let deadline = steps as f64 * period;
+        let now = self.start.elapsed().as_secs_f64();
+        let late = now - deadline;
+        if late > 0.0 {
+            if std::env::var_os("OMNI_DEBUG_LATE").is_some() {
+                eprintln!("late tick {steps}: {:.3} ms", late * 1e3);
+            }
+            self.timing.late += 1;
+            self.timing.worst = self.timing.worst.max(late);
+        }
+        self.timing.busy += self.tick_start.elapsed().as_secs_f64();
+        // Load over windows of one second of wall time.
+        let window = (1.0 / period).round().max(1.0) as u64;
+        if steps.is_multiple_of(window) {
+            self.timing.load = self.timing.busy / (window as f64 * period);
+            self.timing.busy = 0.0;
+        }
+        if late < 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(-late));
+        }
+    }
+
+    fn refused(&mut self, t: f64, text: String) {
+        eprintln!("omni-sitl: t = {t:.3} s: {text}");
+    }
+}
+
+fn tlog_write(tlog: &mut Option<BufWriter<std::fs::File>>, bytes: &[u8]) {
     if let Some(w) = tlog {
-        let us = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0, |d| d.as_micros() as u64);
         // A failing log must not stop the flight; the error shows at the end.
         let _ = w
-            .write_all(&us.to_be_bytes())
+            .write_all(&unix_us().to_be_bytes())
             .and_then(|_| w.write_all(bytes));
     }
 }
 
-fn send(link: &mut Link, msg: &MavMessage, tlog: &mut Option<std::io::BufWriter<std::fs::File>>) {
-    let mut buf = Vec::with_capacity(280);
-    let header = Gateway::header(link.sequence);
-    link.sequence = link.sequence.wrapping_add(1);
-    if mavlink::write_v2_msg(&mut buf, header, msg).is_ok() {
-        tlog_write(tlog, &buf);
-        // Nobody listening is normal for a SITL: ignore send errors.
-        let _ = link.socket.send_to(&buf, link.peer);
-    }
+fn create(path: &Option<PathBuf>) -> anyhow::Result<Option<BufWriter<std::fs::File>>> {
+    path.as_ref()
+        .map(|p| {
+            std::fs::File::create(p)
+                .map(BufWriter::new)
+                .with_context(|| format!("cannot create {}", p.display()))
+        })
+        .transpose()
 }
 
-/// Every MAVLink 2 message in one datagram (bad CRCs and junk skipped).
-fn parse(datagram: &[u8]) -> Vec<(MavHeader, MavMessage, Vec<u8>)> {
-    let mut reader = mavlink::peek_reader::PeekReader::new(datagram);
-    let mut out = Vec::new();
-    while let Ok(raw) = mavlink::read_v2_raw_message::<MavMessage, _>(&mut reader) {
-        let header = MavHeader {
-            system_id: raw.system_id(),
-            component_id: raw.component_id(),
-            sequence: raw.sequence(),
-        };
-        if let Ok(msg) = MavMessage::parse(MavlinkVersion::V2, raw.message_id(), raw.payload()) {
-            out.push((header, msg, raw.payload().to_vec()));
-        }
-    }
-    out
-}
-
-/// Runs the SITL until the duration (or forever).
+/// Runs the SITL until the scenario or the duration ends (or forever).
 pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
-    if !(cfg.speed > 0.0 && cfg.speed.is_finite()) {
+    if !(cfg.speed > 0.0) {
         anyhow::bail!("--speed must be a positive number, got {}", cfg.speed);
     }
-    let mut params = Params::default();
+    let mut scenario = cfg.scenario;
+    let mut boot_warnings = Vec::new();
+    let mut params_corrupt = false;
     if let Some(p) = &cfg.params {
-        params.load(p)?;
+        if p.exists() {
+            let mut params = scenario.params.clone();
+            match params.load(p) {
+                Ok(_) => scenario.params = params,
+                Err(e) => {
+                    // Fly on defaults, say so, and never overwrite the file silently.
+                    let text = format!("{e}; defaults in force");
+                    eprintln!("omni-sitl: {text}");
+                    boot_warnings.push(format!("param file bad: {e}"));
+                    params_corrupt = true;
+                }
+            }
+        } else {
+            eprintln!(
+                "omni-sitl: {} does not exist yet: defaults in force; MAV_CMD_PREFLIGHT_STORAGE writes it",
+                p.display()
+            );
+        }
     }
-    let dt = 0.001;
-    let v = cfg.vehicle;
-    let mut plant = Plant::new(
-        v.clone(),
-        PlantConfig {
-            dt,
-            ..PlantConfig::default()
-        },
-        State::resting(&v),
-    )?;
-    let mut sensors = Sensors::new(SensorConfig::default(), dt);
-    let mut fc = FlightController::new(&v, params);
+    let dt = scenario.plant.dt;
     let mut gw = Gateway::new(cfg.links.len());
+    if let Some(k) = &cfg.signing_key {
+        gw.require_signing(omni_link::signing::read_key(k)?);
+        eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
+    }
     let mut links = Vec::new();
     for peer in &cfg.links {
         let socket = UdpSocket::bind("127.0.0.1:0").context("cannot open a UDP socket")?;
@@ -113,81 +459,72 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         links.push(Link {
             socket,
             peer: *peer,
-            sequence: 0,
+            silent: true,
         });
     }
-    let mut tlog = match &cfg.tlog {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
-        )),
-        None => None,
+    let replay = match &cfg.replay {
+        Some(p) => read_inputs(p)?,
+        None => Vec::new(),
     };
-    let mut battery = Battery::default();
-    // Boot: the controller sees the sensors once before the first input, so
-    // that a client's first command meets a healthy estimate.
-    let mut reading = sensors.sample(&plant);
-    fc.step(&reading);
-    let start = Instant::now();
-    let mut buf = [0u8; 2048];
-    let mut step: u64 = 0;
-    loop {
-        let t = step as f64 * dt;
-        if cfg.duration.is_some_and(|d| t >= d) {
-            break;
-        }
-        let vitals = Vitals {
-            t,
-            gyro: reading.imu.gyro,
-            accel: reading.imu.accel,
-            esc: reading.rotor_speeds,
-            voltage: battery.voltage(),
-            current: battery.current,
-            consumed_mah: battery.used_mah,
-            remaining: battery.remaining(),
-        };
-        // Inputs of this tick.
-        for (i, link) in links.iter_mut().enumerate() {
-            // Until WouldBlock (or any error: a bad datagram is dropped).
-            while let Ok((n, from)) = link.socket.recv_from(&mut buf) {
-                link.peer = from;
-                tlog_write(&mut tlog, &buf[..n]);
-                for (header, msg, payload) in parse(&buf[..n]) {
-                    let replies = gw.on_message(i, &header, &msg, &payload, &mut fc, &vitals);
-                    for r in &replies {
-                        send(link, r, &mut tlog);
-                    }
+    let mut out = create(&cfg.out)?;
+    if let Some(w) = out.as_mut() {
+        writeln!(w, "{}", scenario::csv_header())?;
+    }
+    let now = Instant::now();
+    let mut net = Net {
+        links,
+        gw,
+        speed: cfg.speed,
+        dt,
+        stop_at: cfg.duration.map(|d| (d / dt).round() as u64),
+        battery: Battery::default(),
+        reading: None,
+        tlog: create(&cfg.tlog)?,
+        record: create(&cfg.record)?,
+        replay: replay.into_iter().peekable(),
+        params_file: cfg.params,
+        params_corrupt,
+        boot_warnings,
+        start: now,
+        tick_start: now,
+        step: 0,
+        ticks: 0,
+        timing: Timing::default(),
+        buf: vec![0u8; 65536],
+    };
+    let mut out_err = None;
+    scenario::fly(
+        &scenario,
+        |row: &Row| {
+            if let Some(w) = out.as_mut() {
+                if let Err(e) = writeln!(w, "{}", row.csv()) {
+                    out_err.get_or_insert(e);
                 }
             }
-        }
-        // Control and physics.
-        reading = sensors.sample(&plant);
-        let out = fc.step(&reading);
-        let mut events = omni_link::events(&fc.take_events());
-        events.extend(gw.broadcast(&fc));
-        plant.step(&out.speeds);
-        battery.drain(v.power(&plant.state().rotor_speeds), dt);
-        // Outputs due.
-        for (i, link) in links.iter_mut().enumerate() {
-            for m in events.iter().chain(gw.periodic(i, &fc, &vitals).iter()) {
-                send(link, m, &mut tlog);
-            }
-        }
-        step += 1;
-        // Flush the tlog ten times a second, so that a killed SITL loses little.
-        if step.is_multiple_of(100) {
-            if let Some(w) = tlog.as_mut() {
-                let _ = w.flush();
-            }
-        }
-        // Pace: simulation time runs `speed` times faster than wall time.
-        let due = Duration::from_secs_f64(step as f64 * dt / cfg.speed);
-        let now = start.elapsed();
-        if due > now {
-            std::thread::sleep(due - now);
-        }
+        },
+        &mut net,
+    );
+    if let Some(e) = out_err {
+        return Err(e).context("cannot write the trajectory CSV");
     }
-    if let Some(mut w) = tlog {
-        w.flush().context("cannot write the tlog")?;
+    if let Some(mut w) = out {
+        w.flush().context("cannot write the trajectory CSV")?;
+    }
+    for w in [net.tlog.as_mut(), net.record.as_mut()]
+        .into_iter()
+        .flatten()
+    {
+        w.flush().context("cannot write a log")?;
+    }
+    let t = net.timing;
+    if net.speed.is_finite() {
+        eprintln!(
+            "omni-sitl: {} ticks, {} late, worst {:.3} ms late; {} frames dropped (signing)",
+            net.ticks,
+            t.late,
+            t.worst * 1e3,
+            net.gw.dropped()
+        );
     }
     Ok(())
 }

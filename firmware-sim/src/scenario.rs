@@ -16,10 +16,10 @@ use std::path::Path;
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::params::Params;
 use omni_control::setpoint::{Rotation, Setpoint, Translation};
-use omni_control::{Command, CommandResult, FlightController};
+use omni_control::{Command, CommandResult, Event as FcEvent, FlightController};
 use omni_model::file::{model_error, parse_toml, spec_from_toml, vec3};
 use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, Wrench, GRAVITY, N_ROTORS, RPM};
-use omni_plant::sensors::{SensorConfig, Sensors};
+use omni_plant::sensors::{Reading, SensorConfig, Sensors};
 use omni_plant::{ExternalWrench, Plant, PlantConfig, State};
 use serde::Deserialize;
 
@@ -497,7 +497,33 @@ impl Scenario {
 
     /// Total number of steps over all stages.
     pub fn total_steps(&self) -> u64 {
-        self.stages.iter().map(|s| s.steps).sum()
+        self.stages.iter().fold(0, |n, s| n.saturating_add(s.steps))
+    }
+
+    /// What `omni-sitl run` flies without a scenario: the vehicle resting
+    /// on the ground at the origin (NED), 1 kHz, waiting for commands for
+    /// `steps` steps.
+    pub fn idle(vehicle: Vehicle, params: Params, steps: u64) -> Scenario {
+        Scenario {
+            name: "run".into(),
+            frame: Frame::Ned,
+            plant: PlantConfig {
+                dt: 0.001,
+                ..PlantConfig::default()
+            },
+            log_every: 10,
+            actuation: Actuation::default(),
+            initial: State::resting(&vehicle),
+            vehicle,
+            stages: vec![Stage {
+                name: "run".into(),
+                steps,
+                kind: StageKind::Command(Command::LinkAlive),
+            }],
+            events: Vec::new(),
+            sensors: SensorConfig::default(),
+            params,
+        }
     }
 }
 
@@ -587,22 +613,76 @@ pub struct Outcome {
     pub events: Vec<(f64, String)>,
 }
 
-/// Gives a command; a refusal goes into the log.
-fn give(fc: &mut FlightController, cmd: Command, log: &mut Vec<(f64, String)>, t: f64) {
+/// What runs around the core's ticks: the network, the clock, a log. The
+/// core tick (sensors, controller, plant) is the same whatever the shell,
+/// so the same inputs at the same ticks give the same trajectory.
+pub trait Shell {
+    /// Before tick `step` (at time step * dt), after the scenario's own
+    /// inputs: the shell's inputs take effect here. False ends the run.
+    fn before(&mut self, step: u64, fc: &mut FlightController, plant: &mut Plant) -> bool;
+    /// After the tick: what the controller read and what it said.
+    fn after(
+        &mut self,
+        fc: &FlightController,
+        plant: &Plant,
+        reading: &Reading,
+        events: &[FcEvent],
+    );
+    /// A scenario command was refused: time, s, and why.
+    fn refused(&mut self, t: f64, text: String);
+}
+
+/// The headless shell: no inputs, keeps every event.
+#[derive(Debug, Default)]
+pub struct Headless {
+    /// Time-stamped events and refusals, s.
+    pub events: Vec<(f64, String)>,
+}
+
+impl Shell for Headless {
+    fn before(&mut self, _: u64, _: &mut FlightController, _: &mut Plant) -> bool {
+        true
+    }
+    fn after(&mut self, _: &FlightController, _: &Plant, _: &Reading, events: &[FcEvent]) {
+        self.events
+            .extend(events.iter().map(|e| (e.t, e.text.clone())));
+    }
+    fn refused(&mut self, t: f64, text: String) {
+        self.events.push((t, text));
+    }
+}
+
+/// Gives a command; a refusal goes to the shell.
+fn give(fc: &mut FlightController, cmd: Command, shell: &mut impl Shell, t: f64) {
     let what = format!("{cmd:?}");
     match fc.command(cmd) {
         CommandResult::Accepted => {}
         CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
-            log.push((t, format!("command {what} refused: {why}")));
+            shell.refused(t, format!("command {what} refused: {why}"));
         }
+    }
+}
+
+/// Flies a scenario headless: [`fly`] with the [`Headless`] shell.
+pub fn run(scenario: &Scenario, sink: impl FnMut(&Row)) -> Outcome {
+    let mut shell = Headless::default();
+    let (plant, controller) = fly(scenario, sink, &mut shell);
+    Outcome {
+        plant,
+        controller,
+        events: shell.events,
     }
 }
 
 /// Flies a scenario, calling `sink` for every logged row (t = 0, every
 /// `log_every` steps, and each stage's end). Every step the sensors sample
 /// the plant and the flight controller steps; open-loop wrench stages then
-/// bypass its output.
-pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
+/// bypass its output. Returns the plant and controller at the end.
+pub fn fly(
+    scenario: &Scenario,
+    mut sink: impl FnMut(&Row),
+    shell: &mut impl Shell,
+) -> (Plant, FlightController) {
     let s = scenario;
     let mut plant = match Plant::new(s.vehicle.clone(), s.plant, s.initial) {
         Ok(p) => p,
@@ -614,7 +694,6 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
     // command, as a real one would have been running before.
     let boot = fc.step(&sensors.sample(&plant));
     debug_assert!(boot.speeds.iter().all(|v| *v == 0.0));
-    let mut log: Vec<(f64, String)> = Vec::new();
     let frame = s.frame;
     let euler = |q: &UnitQuaternion<f64>| {
         let (r, p, y) = q.euler_angles();
@@ -659,19 +738,19 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
             StageKind::Setpoint(sp) => {
                 let t = plant.time();
                 if !fc.armed() {
-                    give(&mut fc, Command::Arm { force: false }, &mut log, t);
+                    give(&mut fc, Command::Arm { force: false }, shell, t);
                 }
-                give(&mut fc, Command::Offboard(*sp), &mut log, t);
+                give(&mut fc, Command::Offboard(*sp), shell, t);
                 give(
                     &mut fc,
                     Command::SetMode(omni_control::Mode::Offboard),
-                    &mut log,
+                    shell,
                     t,
                 );
                 (None, None, Some(*sp))
             }
             StageKind::Command(c) => {
-                give(&mut fc, c.clone(), &mut log, plant.time());
+                give(&mut fc, c.clone(), shell, plant.time());
                 (None, None, None)
             }
         };
@@ -693,7 +772,7 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
             let (t, n) = columns(&plant);
             sink(&row(&plant, unwrap.0, t, n));
         }
-        while step < stage_start + stage.steps {
+        while step < stage_start.saturating_add(stage.steps) {
             while let Some(e) = events.next_if(|e| e.step <= step) {
                 match e.kind {
                     EventKind::Disturbance(d) => disturbance = d,
@@ -705,28 +784,26 @@ pub fn run(scenario: &Scenario, mut sink: impl FnMut(&Row)) -> Outcome {
             if let Some(sp) = stream {
                 fc.command(Command::Offboard(sp));
             }
+            if !shell.before(step, &mut fc, &mut plant) {
+                return (plant, fc);
+            }
             let reading = sensors.sample(&plant);
             let out = fc.step(&reading);
-            for e in fc.take_events() {
-                log.push((e.t, e.text));
-            }
+            let said = fc.take_events();
             match open_loop {
                 Some((speeds, _, _)) => plant.step(&speeds),
                 None => plant.step(&out.speeds),
             }
+            shell.after(&fc, &plant, &reading, &said);
             step += 1;
             let rpy = unwrap.next(euler(&plant.state().attitude));
-            if step.is_multiple_of(s.log_every) || step == stage_start + stage.steps {
+            if step.is_multiple_of(s.log_every) || step == stage_start.saturating_add(stage.steps) {
                 let (t, n) = columns(&plant);
                 sink(&row(&plant, rpy, t, n));
             }
         }
     }
-    Outcome {
-        plant,
-        controller: fc,
-        events: log,
-    }
+    (plant, fc)
 }
 
 #[cfg(test)]

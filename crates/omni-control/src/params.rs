@@ -312,6 +312,13 @@ pub const SPECS: &[ParamSpec] = &[
         5.0,
         "on geofence breach: 0 none, 1 warn, 2 hold, 3 return, 5 land",
     ),
+    i(
+        "SYS_FAILURE_EN",
+        0.0,
+        0.0,
+        1.0,
+        "1 allows MAV_CMD_INJECT_FAILURE (motor off/on) as in PX4",
+    ),
     f(
         "FD_ROTOR_TOL",
         0.25,

@@ -10,7 +10,7 @@
 #![allow(deprecated)]
 
 use mavlink::common::*;
-use mavlink::{MavHeader, MessageData};
+use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message, MessageData};
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::params::{ParamType, Params, SPECS};
 use omni_control::setpoint::{Rotation, Setpoint, Translation};
@@ -18,6 +18,9 @@ use omni_control::{Command, CommandResult, Event, FlightController, LandedState,
 use omni_model::{RotorVector, Wrench, N_ROTORS, RPM};
 
 pub mod mission;
+pub mod signing;
+
+use signing::{Signer, Verdict};
 
 /// Our system id.
 pub const SYSTEM_ID: u8 = 1;
@@ -43,6 +46,54 @@ pub struct Vitals {
     pub consumed_mah: f64,
     /// Remaining fraction, 0..1.
     pub remaining: f64,
+    /// Share of wall time the loop spent working, 0..1 (SYS_STATUS load).
+    pub load: f64,
+    /// Ticks that ended later than their deadline so far.
+    pub late_ticks: u64,
+}
+
+/// What the shell must do for a command the gateway accepted or passed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Request {
+    /// MAV_CMD_INJECT_FAILURE on a motor: rotor (0-based) off, or on again.
+    Rotor {
+        /// Rotor index, 0-based.
+        index: usize,
+        /// True: stops; false: works again.
+        failed: bool,
+    },
+    /// MAV_CMD_PREFLIGHT_STORAGE for parameters; the shell answers the ack.
+    Storage {
+        /// Link to answer on.
+        link: usize,
+        /// 0 read the file, 1 write it, 2 reset to defaults.
+        action: u8,
+    },
+}
+
+/// What one datagram gave.
+#[derive(Debug, Clone, Default)]
+pub struct Ingested {
+    /// Replies for the sender.
+    pub replies: Vec<MavMessage>,
+    /// At least one frame was valid and (when signing is on) authentic:
+    /// the sender may become the link's peer.
+    pub authentic: bool,
+}
+
+/// Messages that only read; with signing on, these are answered unsigned too.
+fn read_only(msg: &MavMessage) -> bool {
+    matches!(
+        msg,
+        MavMessage::HEARTBEAT(_)
+            | MavMessage::PING(_)
+            | MavMessage::TIMESYNC(_)
+            | MavMessage::PARAM_REQUEST_READ(_)
+            | MavMessage::PARAM_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+    )
 }
 
 /// PX4's custom mode for a mode: main << 16 | sub << 24.
@@ -108,7 +159,13 @@ struct Stream {
 struct LinkState {
     streams: Vec<Stream>,
     params_next: Option<usize>,
+    sequence: u8,
+    /// When a dropped frame was last told in a STATUSTEXT, s (sim time).
+    refusal_told: f64,
 }
+
+/// At most one STATUSTEXT per link this often about dropped frames, s.
+const REFUSAL_TELL_S: f64 = 5.0;
 
 impl LinkState {
     fn new() -> LinkState {
@@ -122,6 +179,8 @@ impl LinkState {
                 })
                 .collect(),
             params_next: None,
+            sequence: 0,
+            refusal_told: f64::NEG_INFINITY,
         }
     }
 }
@@ -132,6 +191,10 @@ const EARTH_RADIUS: f64 = 6_378_137.0;
 /// The MAVLink side of the autopilot, for all links.
 pub struct Gateway {
     links: Vec<LinkState>,
+    signer: Option<Signer>,
+    requests: Vec<Request>,
+    /// Frames dropped for want of a valid signature.
+    dropped: u64,
     translation: Option<(Translation, f64)>,
     rotation: Option<(Rotation, f64)>,
     yaw: Option<(f64, f64)>,
@@ -173,6 +236,9 @@ impl Gateway {
     pub fn new(links: usize) -> Gateway {
         Gateway {
             links: (0..links).map(|_| LinkState::new()).collect(),
+            signer: None,
+            requests: Vec::new(),
+            dropped: 0,
             translation: None,
             rotation: None,
             yaw: None,
@@ -180,13 +246,94 @@ impl Gateway {
         }
     }
 
-    /// The header of everything we send.
-    pub fn header(sequence: u8) -> MavHeader {
-        MavHeader {
+    /// Requires MAVLink 2 signing with this key for everything that changes
+    /// state, and signs what we send.
+    pub fn require_signing(&mut self, key: [u8; 32]) {
+        self.signer = Some(Signer::new(key, 0));
+    }
+
+    /// Frames dropped so far because they were unsigned, forged or replayed.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// What the shell must do, in the order asked.
+    pub fn take_requests(&mut self) -> Vec<Request> {
+        std::mem::take(&mut self.requests)
+    }
+
+    /// One message as a MAVLink 2 frame for a link (signed when signing is
+    /// on); `unix_us` is the wall clock, for the signature's timestamp.
+    pub fn encode(&mut self, link: usize, msg: &MavMessage, unix_us: u64) -> Vec<u8> {
+        let Some(state) = self.links.get_mut(link) else {
+            return Vec::new();
+        };
+        let header = MavHeader {
             system_id: SYSTEM_ID,
             component_id: COMPONENT_ID,
-            sequence,
+            sequence: state.sequence,
+        };
+        state.sequence = state.sequence.wrapping_add(1);
+        let mut raw = MAVLinkV2MessageRaw::new();
+        match self.signer.as_mut() {
+            Some(signer) => {
+                raw.serialize_message_for_signing(header, msg);
+                signer.sign(&mut raw, signing::timestamp(unix_us));
+            }
+            None => raw.serialize_message(header, msg),
         }
+        raw.raw_bytes().to_vec()
+    }
+
+    /// Handles one received datagram: every valid MAVLink 2 frame in it
+    /// (junk, bad CRCs and unknown ids skipped). With signing on, frames
+    /// that are not authentic are dropped unless they only read.
+    pub fn ingest(
+        &mut self,
+        link: usize,
+        datagram: &[u8],
+        unix_us: u64,
+        fc: &mut FlightController,
+        v: &Vitals,
+    ) -> Ingested {
+        let mut out = Ingested::default();
+        if link >= self.links.len() {
+            return out;
+        }
+        let mut reader = mavlink::peek_reader::PeekReader::new(datagram);
+        while let Ok(raw) = mavlink::read_v2_raw_message::<MavMessage, _>(&mut reader) {
+            let verdict = self.signer.as_mut().map_or(Verdict::Authentic, |s| {
+                s.verify(&raw, signing::timestamp(unix_us))
+            });
+            let Ok(msg) = MavMessage::parse(MavlinkVersion::V2, raw.message_id(), raw.payload())
+            else {
+                continue;
+            };
+            if verdict == Verdict::Authentic {
+                out.authentic = true;
+                // A ground station's authentic message keeps the link alive.
+                fc.command(Command::LinkAlive);
+            } else if !read_only(&msg) {
+                self.dropped += 1;
+                let state = &mut self.links[link];
+                if v.t - state.refusal_told >= REFUSAL_TELL_S {
+                    state.refusal_told = v.t;
+                    out.replies.push(statustext(
+                        true,
+                        &format!("{:?} {} dropped: signing", verdict, msg.message_name()),
+                    ));
+                }
+                continue;
+            }
+            let header = MavHeader {
+                system_id: raw.system_id(),
+                component_id: raw.component_id(),
+                sequence: raw.sequence(),
+            };
+            let replies = self.on_message(link, &header, &msg, raw.payload(), fc, v);
+            out.replies.extend(replies);
+        }
+        out
     }
 
     /// Home and NED origin (lat, lon in degrees, alt AMSL in m) from parameters.
@@ -222,7 +369,7 @@ impl Gateway {
 
     /// Handles one received message; returns the replies for that link.
     /// `payload` is the message's raw payload (for extension fields).
-    pub fn on_message(
+    fn on_message(
         &mut self,
         link: usize,
         _from: &MavHeader,
@@ -231,8 +378,6 @@ impl Gateway {
         fc: &mut FlightController,
         v: &Vitals,
     ) -> Vec<MavMessage> {
-        // Any message from a ground station keeps the link alive.
-        fc.command(Command::LinkAlive);
         let for_us = |sys: u8, comp: u8| {
             (sys == SYSTEM_ID || sys == 0) && (comp == COMPONENT_ID || comp == 0)
         };
@@ -703,12 +848,30 @@ impl Gateway {
                 out.extend(self.message(HOME_POSITION_DATA::ID, fc, v));
                 CommandResult::Accepted
             }
+            MAV_CMD_INJECT_FAILURE => match self.inject_failure(p, fc) {
+                Some(r) => r,
+                None => return vec![command_ack(cmd, MavResult::MAV_RESULT_UNSUPPORTED)],
+            },
+            MAV_CMD_PREFLIGHT_STORAGE => {
+                if p[0] == 0.0 || p[0] == 1.0 || p[0] == 2.0 {
+                    // The shell owns the file; it answers.
+                    self.requests.push(Request::Storage {
+                        link,
+                        action: p[0] as u8,
+                    });
+                    return out;
+                }
+                CommandResult::Denied(format!(
+                    "param1 must be 0 (read), 1 (write) or 2 (reset), got {}",
+                    p[0]
+                ))
+            }
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 out.extend(self.message(AUTOPILOT_VERSION_DATA::ID, fc, v));
                 CommandResult::Accepted
             }
             _ => {
-                out.insert(0, ack(cmd, MavResult::MAV_RESULT_UNSUPPORTED));
+                out.insert(0, command_ack(cmd, MavResult::MAV_RESULT_UNSUPPORTED));
                 return out;
             }
         };
@@ -723,8 +886,33 @@ impl Gateway {
                 MavResult::MAV_RESULT_TEMPORARILY_REJECTED
             }
         };
-        out.insert(0, ack(cmd, r));
+        out.insert(0, command_ack(cmd, r));
         out
+    }
+
+    /// MAV_CMD_INJECT_FAILURE: motors only, off (1) or on again (0), as PX4;
+    /// None for other units and types (unsupported).
+    fn inject_failure(&mut self, p: [f32; 7], fc: &FlightController) -> Option<CommandResult> {
+        const UNIT_MOTOR: f32 = 101.0; // FAILURE_UNIT_SYSTEM_MOTOR
+        if fc.params().value("SYS_FAILURE_EN") != 1.0 {
+            return Some(CommandResult::Denied(
+                "failure injection is off: set SYS_FAILURE_EN 1".into(),
+            ));
+        }
+        if p[0] != UNIT_MOTOR || !(p[1] == 0.0 || p[1] == 1.0) {
+            return None;
+        }
+        let n = p[2];
+        if !(n >= 1.0 && n <= N_ROTORS as f32 && n.fract() == 0.0) {
+            return Some(CommandResult::Denied(format!(
+                "motor {n}: give one of 1 to {N_ROTORS}"
+            )));
+        }
+        self.requests.push(Request::Rotor {
+            index: n as usize - 1,
+            failed: p[1] == 1.0,
+        });
+        Some(CommandResult::Accepted)
     }
 
     fn mission_count(
@@ -933,7 +1121,9 @@ impl Gateway {
                     onboard_control_sensors_present: present,
                     onboard_control_sensors_enabled: present,
                     onboard_control_sensors_health: health,
-                    load: 100,
+                    load: (v.load * 1000.0).round().clamp(0.0, 1000.0) as u16,
+                    errors_comm: self.dropped.min(u64::from(u16::MAX)) as u16,
+                    errors_count1: v.late_ticks.min(u64::from(u16::MAX)) as u16,
                     voltage_battery: (v.voltage * 1000.0) as u16,
                     current_battery: (v.current * 100.0) as i16,
                     battery_remaining: (v.remaining * 100.0).round() as i8,
@@ -1193,7 +1383,8 @@ pub fn heartbeat(fc: &FlightController) -> MavMessage {
     })
 }
 
-fn ack(command: MavCmd, result: MavResult) -> MavMessage {
+/// COMMAND_ACK of a command.
+pub fn command_ack(command: MavCmd, result: MavResult) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })
 }
 
