@@ -452,3 +452,143 @@ def test_geofence_breach_returns_home(sitl):
     print(f"touchdown {horizontal(final[1:], home):.4f} m from home, {final[0] - ba:.2f} s after the breach")
     assert horizontal(final[1:], home) < 0.1 and abs(final[3] - GROUND_Z) < 0.05, final
     assert not f.armed and f.landed == MAV.MAV_LANDED_STATE_ON_GROUND
+
+
+def interpolate(track, t):
+    """The tracked position at time t, linearly between samples."""
+    for a, b in zip(track, track[1:]):
+        if a[0] <= t <= b[0]:
+            w = 0.0 if b[0] == a[0] else (t - a[0]) / (b[0] - a[0])
+            return tuple(a[k] + w * (b[k] - a[k]) for k in (1, 2, 3))
+    return None
+
+
+def tracking_errors(f, t0, t1=math.inf):
+    """(t, |position - reference|) from POSITION_TARGET_LOCAL_NED, which
+    carries the reference the controller tracks."""
+    out = []
+    for ms, ref in sorted(f.targets.items()):
+        t = ms / 1000.0
+        if t0 <= t <= t1:
+            pos = interpolate(f.track, t)
+            if pos is not None:
+                out.append((t, math.dist(pos, ref)))
+    return out
+
+
+def cross_track(p, path):
+    """Horizontal distance of p from the polyline path."""
+    best = math.inf
+    for (ax, ay), (bx, by) in zip(path, path[1:]):
+        dx, dy = bx - ax, by - ay
+        u = max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / (dx * dx + dy * dy)))
+        best = min(best, math.hypot(p[0] - ax - u * dx, p[1] - ay - u * dy))
+    return best
+
+
+SQUARE = [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0), (0.0, 0.0)]  # north, east, m
+
+
+def square_plan():
+    wp = lambda seq, n, e: item(seq, MAV.MAV_CMD_NAV_WAYPOINT, (0, 0.2, 0, float("nan")),  # noqa: E731
+                                north=n, east=e, alt=ALT)
+    return ([item(0, MAV.MAV_CMD_NAV_TAKEOFF, alt=ALT)]
+            + [wp(k, n, e) for k, (n, e) in enumerate(SQUARE[1:], start=1)]
+            + [item(len(SQUARE), MAV.MAV_CMD_NAV_LAND)])
+
+
+def inject_motor(f, failure_type, instance, unit=MAV.FAILURE_UNIT_SYSTEM_MOTOR):
+    return f.command(MAV.MAV_CMD_INJECT_FAILURE, unit, failure_type, instance)
+
+
+def test_rotor_failure_injected_during_a_mission(sitl):
+    f = Flight(sitl)
+    # As PX4: refused unless SYS_FAILURE_EN is 1, with the reason.
+    assert f.param("SYS_FAILURE_EN") == 0
+    result, texts = inject_motor(f, MAV.FAILURE_TYPE_OFF, 3)
+    assert result == MAV.MAV_RESULT_DENIED, result
+    assert any("SYS_FAILURE_EN" in t for t in texts), texts
+    f.param("SYS_FAILURE_EN", 1)
+    for instance in (0, 9):
+        assert inject_motor(f, MAV.FAILURE_TYPE_OFF, instance)[0] == MAV.MAV_RESULT_DENIED, instance
+    assert inject_motor(f, MAV.FAILURE_TYPE_STUCK, 3)[0] == MAV.MAV_RESULT_UNSUPPORTED
+    assert inject_motor(f, MAV.FAILURE_TYPE_OFF, 0, unit=MAV.FAILURE_UNIT_SENSOR_GYRO)[0] == MAV.MAV_RESULT_UNSUPPORTED
+    assert inject_motor(f, MAV.FAILURE_TYPE_OFF, 3, unit=MAV.FAILURE_UNIT_SYSTEM_SERVO)[0] == MAV.MAV_RESULT_UNSUPPORTED
+    assert not any("failed" in t for t in f.texts()), "nothing was failed"
+
+    motors = MAV.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    interval(f, MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 100)
+    interval(f, MAV.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, 50)
+    assert upload(sitl, square_plan()) == MAV.MAV_MISSION_ACCEPTED
+    f.absorb()
+    result, texts = f.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert result == MAV.MAV_RESULT_ACCEPTED, texts
+    home = f.track[-1][1:]
+    assert f.command(MAV.MAV_CMD_MISSION_START)[0] == MAV.MAV_RESULT_ACCEPTED
+    mark = len(f.log)
+    f.pump(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == 1, timeout=20, what="waypoint 1")
+    t_leg = f.now()
+    # Halfway along the leg to waypoint 2 (east, at cruise speed): rotor 3 off.
+    f.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.y - home[1] > 1.5, timeout=10, what="mid-leg")
+    f.pump(lambda m: m.get_type() == "SYS_STATUS", timeout=5, what="SYS_STATUS")
+    assert f.health & motors, "motor outputs healthy before"
+    inject = len(f.log)
+    result, texts = inject_motor(f, MAV.FAILURE_TYPE_OFF, 3)
+    assert result == MAV.MAV_RESULT_ACCEPTED, (result, texts)
+    t_inject = f.log[inject + 1][0]  # a stamp at or just before the tick that took the command
+    f.pump(lambda m: m.get_type() == "STATUSTEXT" and "rotor 3 failed" in m.text, timeout=5,
+           what="'rotor 3 failed'")
+    found, _ = f.when(len(f.log) - 1)
+    f.pump(lambda m: m.get_type() == "SYS_STATUS", timeout=5, what="SYS_STATUS after the failure")
+    assert not f.health & motors, "motor outputs no longer healthy"
+    statuses = []
+    f.pump(lambda m: (m.get_type() == "SYS_STATUS" and statuses.append(m.onboard_control_sensors_health)) or
+           (m.get_type() == "HEARTBEAT" and not f.armed), timeout=40, what="the mission's landing and disarm")
+    f.pump(lambda m: m.get_type() == "EXTENDED_SYS_STATE", timeout=5, what="EXTENDED_SYS_STATE")
+    texts = f.texts(mark)
+    print("texts:", texts)
+    print(f"rotor 3 found failed {found - t_inject:.3f} s after the injection")
+    # Found within FD_ROTOR_T (0.05 s) of the rotor leaving its command by a
+    # quarter of its limit, which its spin-down takes a few tens of ms:
+    # measured (omni-sitl sim) about 0.08 s; asserted under 0.3 s.
+    assert 0 < found - t_inject < 0.3
+    assert [t for t in texts if "failed" in t] == [next(t for t in texts if "rotor 3 failed" in t)], \
+        "rotor 3, and no other, found failed"
+    assert statuses and all(not h & motors for h in statuses), "stays unhealthy"
+    spun = [rpm for t, rpm in f.esc3 if t > t_inject + 0.5]
+    assert spun and all(abs(rpm) < 100 for rpm in spun), spun[:5]
+
+    reached = []
+    for _, m in f.log[mark:]:
+        if m.get_type() == "MISSION_ITEM_REACHED" and (not reached or reached[-1] != m.seq):
+            reached.append(m.seq)
+    assert reached == list(range(len(SQUARE) + 1)), reached
+
+    # The error: position against the reference the controller tracks, and
+    # horizontally against the planned square, before and after the failure.
+    # Up to the last waypoint: the landing's reference sinks ahead of the
+    # vehicle by design, which is no error.
+    t_last_wp = next(t for t, m in f.log[mark:]
+                     if m.get_type() == "MISSION_ITEM_REACHED" and m.seq == len(SQUARE) - 1)
+    before = max(e for _, e in tracking_errors(f, t_leg, t_inject))
+    after = max(e for _, e in tracking_errors(f, t_inject, t_last_wp))
+    flown = f.between(t_inject, t_last_wp)
+    off_path = max(cross_track((p[1] - home[0], p[2] - home[1]), SQUARE) for p in flown)
+    sank = max(abs(p[3] - (home[2] - ALT)) for p in flown)
+    tilt = max(math.degrees(math.hypot(m.roll, m.pitch)) for t, m in f.log[inject:]
+               if m.get_type() == "ATTITUDE" and t <= t_last_wp)
+    print(f"tracking error: before {before:.4f} m, after {after:.4f} m; off the square {off_path:.4f} m; "
+          f"altitude error {sank:.4f} m; tilt {tilt:.2f} deg")
+    # Margins over what `omni-sitl sim` measures for the same legs with rotor
+    # 3 failed at the same point (the 7 rotors saturate at cruise on the
+    # way back: 0.79 m behind the reference, 0.34 m off the path, 0.12 m
+    # low, 3.9 deg of tilt): about 1.5x.
+    assert before < 0.05, before
+    assert after < 1.2, after
+    assert off_path < 0.5, off_path
+    assert sank < 0.25, sank
+    assert tilt < 6.0, tilt
+    final = f.track[-1]
+    print(f"touchdown {horizontal(final[1:], home):.4f} m from home")
+    assert horizontal(final[1:], home) < 0.1 and abs(final[3] - GROUND_Z) < 0.05, final
+    assert not f.armed and f.landed == MAV.MAV_LANDED_STATE_ON_GROUND

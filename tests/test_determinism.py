@@ -1,0 +1,150 @@
+"""Determinism: the core tick is the same whether `omni-sitl sim` runs it
+headless or `omni-sitl run` paces it against the wall clock with the network
+live, so the same inputs at the same ticks give the same trajectory, bit for
+bit (the CSVs are compared as bytes: every value is written as the shortest
+decimal that round-trips its f64).
+
+1. A scenario with setpoints, a disturbance and a rotor failure: `sim`,
+   `run --scenario --speed 1` and `run --scenario --speed 10`.
+2. A live pymavlink session at --speed 1 (arm, takeoff, offboard setpoints,
+   a parameter change), recorded with --record; replayed with --replay at
+   --speed 10 and unpaced (--speed inf): the same trajectory as the live one.
+"""
+
+import filecmp
+import subprocess
+import time
+
+import pytest
+from pymavlink import mavutil
+
+from test_mavlink import MAV, free_port
+from test_sim_plot import REPO, run, sitl_binary
+
+SCENARIO = """
+name = "determinism"
+frame = "ned"
+log_interval = 0.001
+
+[[stages]]
+name = "takeoff"
+duration = 2.5
+setpoint = { position = [0.0, 0.0, -2.0], attitude = [0.0, 0.0, 0.0] }
+
+[[stages]]
+name = "step and roll"
+duration = 1.5
+setpoint = { position = [1.0, -0.5, -2.5], attitude = [0.3, 0.0, 0.5] }
+
+[[events]]
+t = 1.0
+disturbance = { frame = "world", force = [3.0, 0.0, 0.0], torque = [0.0, 0.2, 0.0] }
+
+[[events]]
+t = 3.0
+rotor_failure = 4
+"""
+
+
+def sitl_run(*args, timeout=60):
+    """`omni-sitl run` on a link nobody listens to, to its end."""
+    cmd = [sitl_binary(), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{free_port()}",
+           *args]
+    res = run(cmd, timeout=timeout)
+    assert res.returncode == 0, res.stderr
+    return res
+
+
+def rows(path):
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("t,px,py,pz,roll,pitch,yaw,"), lines[0]
+    return lines
+
+
+def test_a_scenario_flies_bit_identically_in_sim_and_at_speed_1_and_10(tmp_path):
+    scen = tmp_path / "s.toml"
+    scen.write_text(SCENARIO)
+    sim = tmp_path / "sim.csv"
+    res = run([sitl_binary(), "sim", scen, "--out", sim])
+    assert res.returncode == 0, res.stderr
+    outs = {}
+    for speed in ("1", "10"):
+        outs[speed] = tmp_path / f"run{speed}.csv"
+        sitl_run("--scenario", scen, "--speed", speed, "--out", outs[speed])
+    lines = rows(sim)
+    assert len(lines) == 4001 + 1, "t = 0, every ms to 4 s, the header"
+    # The scenario did something worth comparing: it climbed, the failed
+    # rotor stopped, and the position moved under the disturbance.
+    last = [float(x) for x in lines[-1].split(",")]
+    assert last[3] < -2.0 and abs(last[21 + 3]) < 1.0, last
+    for speed, path in outs.items():
+        other = rows(path)
+        assert len(other) == len(lines), speed
+        for k, (a, b) in enumerate(zip(lines, other)):
+            assert a == b, f"--speed {speed} differs from sim at row {k}:\n{a}\n{b}"
+        assert filecmp.cmp(sim, path, shallow=False)
+
+
+def fly_live(port, seconds=6.0):
+    """A short pymavlink session against a SITL at --speed 1 on `port`."""
+    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
+                                   source_component=190, dialect="common")
+    try:
+        assert m.wait_heartbeat(timeout=5) is not None
+        m.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", 1.5, MAV.MAV_PARAM_TYPE_REAL32)
+        m.mav.command_long_send(1, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        m.mav.command_long_send(1, 1, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, float("nan"), 0, 0,
+                                float("nan"))
+        start = time.time()
+        mask = 0b0000_1111_1111_1000  # position only
+        offboard = False
+        while time.time() - start < seconds:
+            t = time.time() - start
+            if t > 2.5:
+                m.mav.set_position_target_local_ned_send(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, mask,
+                                                         0.5 * (t - 2.5), 0, -1.75, 0, 0, 0,
+                                                         0, 0, 0, 0, 0)
+                if not offboard and t > 2.7:
+                    m.set_mode("OFFBOARD")
+                    offboard = True
+            m.recv_match(blocking=True, timeout=0.02)
+    finally:
+        m.close()
+
+
+def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
+    port = free_port()
+    rec, live = tmp_path / "inputs.rec", tmp_path / "live.csv"
+    duration = "7"
+    proc = subprocess.Popen(
+        [str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+         "--speed", "1", "--duration", duration, "--record", str(rec), "--out", str(live)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        fly_live(port)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    lines = rows(live)
+    # It flew: climbed to 1.5 m above the 0.25 m resting height and moved north.
+    final = [float(x) for x in lines[-1].split(",")]
+    assert final[3] < -1.2 and final[1] > 0.3, final
+    assert rec.stat().st_size > 1000, "the session's datagrams were recorded"
+    for speed in ("10", "inf"):
+        out = tmp_path / f"replay-{speed}.csv"
+        sitl_run("--replay", rec, "--speed", speed, "--duration", duration, "--out", out)
+        other = rows(out)
+        assert len(other) == len(lines), speed
+        for k, (a, b) in enumerate(zip(lines, other)):
+            assert a == b, f"replay at --speed {speed} differs at row {k}:\n{a}\n{b}"
+
+
+def test_a_cut_recording_is_refused_with_its_place(tmp_path):
+    rec = tmp_path / "cut.rec"
+    rec.write_bytes(bytes(30))  # one empty record (19 bytes) and 11 of the next
+    cmd = [sitl_binary(), "run", "--no-default-links", "--replay", rec, "--duration", "1"]
+    res = run(cmd)
+    assert res.returncode != 0
+    assert "byte 19" in res.stderr and "cut short" in res.stderr, res.stderr
