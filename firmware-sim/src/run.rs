@@ -67,6 +67,21 @@ struct Input {
     bytes: Vec<u8>,
 }
 
+/// CPU time this thread has used, s (what a tick's own work costs, whether
+/// or not the OS ran something else in between).
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0.0;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn unix_us() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -117,14 +132,21 @@ fn read_inputs(path: &Path) -> anyhow::Result<Vec<Input>> {
     Ok(out)
 }
 
-/// Tick timing in real-time mode.
+/// Tick timing in paced mode. A tick overruns when its own work (inputs,
+/// controller, plant, outputs; CPU time) takes longer than its slot of wall
+/// time: the loop's fault. It is late when it ends after its slot, for whatever
+/// reason (on a shared VM, mostly the OS or the host not running us).
 #[derive(Debug, Default, Clone, Copy)]
 struct Timing {
-    /// Ticks that finished after their deadline.
+    /// Ticks whose work took longer than one slot.
+    overruns: u64,
+    /// Longest work of a tick, s.
+    longest: f64,
+    /// Ticks that ended after their slot.
     late: u64,
     /// Worst lateness, s.
     worst: f64,
-    /// Busy wall time in the current window, s.
+    /// CPU time spent in ticks in the current window, s.
     busy: f64,
     /// Share of wall time busy over the last window.
     load: f64,
@@ -148,7 +170,8 @@ struct Net {
     /// Told to each link's first peer.
     boot_warnings: Vec<String>,
     start: Instant,
-    tick_start: Instant,
+    /// Thread CPU time at the tick's start, s.
+    tick_cpu: f64,
     step: u64,
     /// Ticks done.
     ticks: u64,
@@ -169,6 +192,7 @@ impl Net {
             consumed_mah: self.battery.used_mah,
             remaining: self.battery.remaining(),
             load: self.timing.load,
+            overruns: self.timing.overruns,
             late_ticks: self.timing.late,
         }
     }
@@ -323,7 +347,9 @@ impl Shell for Net {
         if self.stop_at.is_some_and(|s| step >= s) {
             return false;
         }
-        self.tick_start = Instant::now();
+        if self.speed.is_finite() {
+            self.tick_cpu = thread_cpu_s();
+        }
         while let Some(i) = self.replay.next_if(|i| i.step <= step) {
             self.input(usize::from(i.link), &i.bytes, i.unix_us, None, fc, plant);
         }
@@ -381,7 +407,12 @@ impl Shell for Net {
             self.timing.late += 1;
             self.timing.worst = self.timing.worst.max(late);
         }
-        self.timing.busy += self.tick_start.elapsed().as_secs_f64();
+        let work = thread_cpu_s() - self.tick_cpu;
+        self.timing.busy += work;
+        self.timing.longest = self.timing.longest.max(work);
+        if work > period {
+            self.timing.overruns += 1;
+        }
         // Load over windows of one second of wall time.
         let window = (1.0 / period).round().max(1.0) as u64;
         if steps.is_multiple_of(window) {
@@ -486,7 +517,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         params_corrupt,
         boot_warnings,
         start: now,
-        tick_start: now,
+        tick_cpu: 0.0,
         step: 0,
         ticks: 0,
         timing: Timing::default(),
@@ -519,8 +550,10 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let t = net.timing;
     if net.speed.is_finite() {
         eprintln!(
-            "omni-sitl: {} ticks, {} late, worst {:.3} ms late; {} frames dropped (signing)",
+            "omni-sitl: {} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} frames dropped (signing)",
             net.ticks,
+            t.overruns,
+            t.longest * 1e3,
             t.late,
             t.worst * 1e3,
             net.gw.dropped()

@@ -48,7 +48,11 @@ pub struct Vitals {
     pub remaining: f64,
     /// Share of wall time the loop spent working, 0..1 (SYS_STATUS load).
     pub load: f64,
-    /// Ticks that ended later than their deadline so far.
+    /// Ticks whose own work took longer than their slot of wall time so far
+    /// (SYS_STATUS errors_count1).
+    pub overruns: u64,
+    /// Ticks that ended after their slot of wall time so far, for any
+    /// reason (SYS_STATUS errors_count2).
     pub late_ticks: u64,
 }
 
@@ -1123,7 +1127,8 @@ impl Gateway {
                     onboard_control_sensors_health: health,
                     load: (v.load * 1000.0).round().clamp(0.0, 1000.0) as u16,
                     errors_comm: self.dropped.min(u64::from(u16::MAX)) as u16,
-                    errors_count1: v.late_ticks.min(u64::from(u16::MAX)) as u16,
+                    errors_count1: v.overruns.min(u64::from(u16::MAX)) as u16,
+                    errors_count2: v.late_ticks.min(u64::from(u16::MAX)) as u16,
                     voltage_battery: (v.voltage * 1000.0) as u16,
                     current_battery: (v.current * 100.0) as i16,
                     battery_remaining: (v.remaining * 100.0).round() as i8,
