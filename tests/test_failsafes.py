@@ -610,3 +610,18 @@ def test_rotor_failure_injected_during_a_mission(sitl):
     print(f"touchdown {horizontal(final[1:], home):.4f} m from home")
     assert horizontal(final[1:], home) < 0.1 and abs(final[3] - GROUND_Z) < 0.05, final
     assert not f.armed and f.landed == MAV.MAV_LANDED_STATE_ON_GROUND
+
+    # On the ground with rotor 3 still failed: arming is refused with the
+    # reason; repairing it (FAILURE_TYPE_OK) puts it back into the allocation
+    # and the motor-outputs health bit; then arming is accepted.
+    result, texts = f.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert result == MAV.MAV_RESULT_TEMPORARILY_REJECTED or result == MAV.MAV_RESULT_DENIED, result
+    assert any("rotor 3 failed" in t for t in texts), texts
+    result, texts = inject_motor(f, MAV.FAILURE_TYPE_OK, 3)
+    assert result == MAV.MAV_RESULT_ACCEPTED
+    assert any("rotor 3 back in the allocation" in t for t in texts), texts
+    f.pump(lambda m: m.get_type() == "SYS_STATUS"
+           and m.onboard_control_sensors_health & MAV.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS,
+           timeout=5, what="motor outputs healthy again")
+    result, _ = f.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert result == MAV.MAV_RESULT_ACCEPTED

@@ -307,7 +307,7 @@ def test_offboard_position_while_holding_a_30_degree_roll(sitl):
     st = sitl.recv("STATUSTEXT", timeout=5, cond=lambda m: "offboard" in m.text)
     assert "lost" in st.text
     sitl.m.wait_heartbeat(timeout=3)
-    assert sitl.m.flightmode == "POSCTL"
+    assert sitl.m.flightmode == "LOITER"
 
 
 def test_non_finite_setpoints_are_refused(sitl):

@@ -258,6 +258,7 @@ fn offboard_loss_holds_then_lands() {
     // Held position while waiting, then landed and disarmed.
     assert!(between(&rows, 6.5, land).all(|r| dist(r, HOVER) < 0.01));
     assert!(!out.controller.armed());
+    // After the landing the disarmed vehicle rests in POSCTL (hold).
     assert_eq!(out.controller.mode(), Mode::Hold);
 }
 

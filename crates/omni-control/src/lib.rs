@@ -101,6 +101,8 @@ pub enum Command {
     SetMissionCurrent(usize),
     /// The ground link is alive (any message from a ground station).
     LinkAlive,
+    /// A rotor (0-based) was repaired: it rejoins the allocation.
+    RotorRepaired(usize),
 }
 
 /// The answer to a command (maps onto MAV_RESULT).
@@ -384,6 +386,18 @@ impl FlightController {
     pub fn command(&mut self, cmd: Command) -> CommandResult {
         use CommandResult::*;
         match cmd {
+            Command::RotorRepaired(i) => {
+                if i >= N_ROTORS {
+                    return Denied(format!("no rotor {}", i + 1));
+                }
+                if self.failed[i] {
+                    self.failed[i] = false;
+                    self.fault_time[i] = 0.0;
+                    self.say(false, format!("rotor {} back in the allocation", i + 1));
+                    self.allocation_changed();
+                }
+                Accepted
+            }
             Command::LinkAlive => {
                 self.link_last = self.t;
                 if self.link_lost {
@@ -474,6 +488,9 @@ impl FlightController {
 
     /// Why arming would be refused now (None: it would be accepted).
     pub fn preflight(&self) -> Option<String> {
+        if let Some(i) = self.failed.iter().position(|f| *f) {
+            return Some(format!("rotor {} failed: repair it before arming", i + 1));
+        }
         if let Some(why) = self.hover.refusal(&self.vehicle) {
             return Some(why);
         }
@@ -689,10 +706,15 @@ impl FlightController {
             }
         }
         if changed {
-            self.alloc.set_failed(self.failed);
-            if let Ok(h) = hover(&self.vehicle, &mut self.alloc) {
-                self.hover = h;
-            }
+            self.allocation_changed();
+        }
+    }
+
+    /// The failed set changed: allocator and hover check follow it.
+    fn allocation_changed(&mut self) {
+        self.alloc.set_failed(self.failed);
+        if let Ok(h) = hover(&self.vehicle, &mut self.alloc) {
+            self.hover = h;
         }
     }
 
@@ -705,16 +727,17 @@ impl FlightController {
                 .is_none_or(|(_, ts)| t - ts > self.params.value("COM_OF_LOSS_T"));
             if stale {
                 self.say(true, "failsafe: offboard setpoints lost, holding");
-                self.enter(Mode::Hold);
+                // As PX4 without RC: hold in AUTO.LOITER (POSCTL wants sticks).
+                self.enter(Mode::Loiter);
                 self.offboard_lost = Some(t);
             }
         }
         if let Some(since) = self.offboard_lost {
-            if self.mode == Mode::Hold && t - since >= self.params.value("COM_OBL_HOLD_T") {
+            if self.mode == Mode::Loiter && t - since >= self.params.value("COM_OBL_HOLD_T") {
                 self.offboard_lost = None;
                 self.say(true, "failsafe: offboard still lost, landing");
                 self.enter(Mode::Land);
-            } else if self.mode != Mode::Hold {
+            } else if self.mode != Mode::Loiter {
                 self.offboard_lost = None;
             }
         }
@@ -752,7 +775,7 @@ impl FlightController {
     /// 1 hold, 2 return, 3 land.
     fn failsafe_action(&mut self, action: i32, why: &str) {
         let mode = match action {
-            1 => Mode::Hold,
+            1 => Mode::Loiter,
             2 => Mode::Rtl,
             3 => Mode::Land,
             _ => return,

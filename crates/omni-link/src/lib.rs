@@ -896,7 +896,7 @@ impl Gateway {
 
     /// MAV_CMD_INJECT_FAILURE: motors only, off (1) or on again (0), as PX4;
     /// None for other units and types (unsupported).
-    fn inject_failure(&mut self, p: [f32; 7], fc: &FlightController) -> Option<CommandResult> {
+    fn inject_failure(&mut self, p: [f32; 7], fc: &mut FlightController) -> Option<CommandResult> {
         const UNIT_MOTOR: f32 = 101.0; // FAILURE_UNIT_SYSTEM_MOTOR
         if fc.params().value("SYS_FAILURE_EN") != 1.0 {
             return Some(CommandResult::Denied(
@@ -912,10 +912,13 @@ impl Gateway {
                 "motor {n}: give one of 1 to {N_ROTORS}"
             )));
         }
-        self.requests.push(Request::Rotor {
-            index: n as usize - 1,
-            failed: p[1] == 1.0,
-        });
+        let index = n as usize - 1;
+        let failed = p[1] == 1.0;
+        self.requests.push(Request::Rotor { index, failed });
+        if !failed {
+            // The motor works again: the controller takes it back.
+            return Some(fc.command(Command::RotorRepaired(index)));
+        }
         Some(CommandResult::Accepted)
     }
 
