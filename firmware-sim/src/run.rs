@@ -15,7 +15,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
 use mavlink::common::MavMessage;
-use omni_control::params::{Params, SPECS};
+use omni_control::params::{ParamError, Params, SPECS};
 use omni_control::{Event as FcEvent, FlightController};
 use omni_link::{Gateway, Request, Vitals};
 use omni_plant::battery::Battery;
@@ -287,7 +287,11 @@ impl Net {
                 }
                 Err(e) => {
                     eprintln!("omni-sitl: {e}; parameters unchanged");
-                    (StorageResult::Failed, format!("read failed: {e}"))
+                    let why = match &e {
+                        ParamError::File { line, message, .. } => format!("line {line}: {message}"),
+                        other => other.to_string(),
+                    };
+                    (StorageResult::Failed, format!("read failed, {why}"))
                 }
             };
         }
@@ -465,7 +469,13 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
                     // Fly on defaults, say so, and never overwrite the file silently.
                     let text = format!("{e}; defaults in force");
                     eprintln!("omni-sitl: {text}");
-                    boot_warnings.push(format!("param file bad: {e}"));
+                    // STATUSTEXT has 50 characters: the line first, no path.
+                    boot_warnings.push(match &e {
+                        ParamError::File { line, message, .. } => {
+                            format!("param file line {line}: {message}")
+                        }
+                        other => format!("param file: {other}"),
+                    });
                     params_corrupt = true;
                 }
             }

@@ -1,0 +1,80 @@
+"""The SITL's parameter file (`--params FILE`): read at start, read again
+and written by MAV_CMD_PREFLIGHT_STORAGE (param1 0 read, 1 write, 2 reset
+to defaults), as PX4 does with its parameter storage.
+
+A corrupt or partial file is reported with its line (on stderr and, to the
+first ground station that talks, in a STATUSTEXT), the defaults fly, and
+the file is never overwritten silently: a write first keeps it aside as
+FILE.corrupt and says so.
+"""
+
+import pytest
+
+from test_mavlink import MAV, Sitl
+
+
+def value(s, name):
+    s.m.mav.param_request_read_send(1, 1, name.encode(), -1)
+    return s.recv("PARAM_VALUE", cond=lambda m: m.param_id == name).param_value
+
+
+@pytest.fixture
+def params_file(tmp_path):
+    return tmp_path / "omni.params"
+
+
+def test_a_good_file_is_loaded_and_written_back(params_file):
+    params_file.write_text("# tuned\nMIS_TAKEOFF_ALT = 3.5\nPOS_KP = 1.5\n")
+    s = Sitl("--params", params_file)
+    try:
+        assert value(s, "MIS_TAKEOFF_ALT") == 3.5 and value(s, "POS_KP") == 1.5
+        s.m.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", 4.0, MAV.MAV_PARAM_TYPE_REAL32)
+        assert s.recv("PARAM_VALUE", cond=lambda m: m.param_id == "MIS_TAKEOFF_ALT").param_value == 4.0
+        assert "4" not in params_file.read_text().split("MIS_TAKEOFF_ALT")[1].splitlines()[0], \
+            "a set alone does not write the file"
+        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 1)
+        assert result == MAV.MAV_RESULT_ACCEPTED and any("written" in t for t in texts), texts
+        assert "MIS_TAKEOFF_ALT = 4" in params_file.read_text()
+        # Reset to defaults, then read the file back.
+        result, _ = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 2)
+        assert result == MAV.MAV_RESULT_ACCEPTED
+        assert value(s, "MIS_TAKEOFF_ALT") == 2.0
+        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 0)
+        assert result == MAV.MAV_RESULT_ACCEPTED and any("read" in t for t in texts), texts
+        assert value(s, "MIS_TAKEOFF_ALT") == 4.0 and value(s, "POS_KP") == 1.5
+        result, _ = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 7)
+        assert result == MAV.MAV_RESULT_DENIED
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize("text, line, why", [
+    ("MIS_TAKEOFF_ALT = 3.5\nPOS_KP = fast\n", 2, "not a number"),
+    ("MIS_TAKEOFF_ALT = 3.5\nPOS_K", 2, "expected `NAME = value`"),  # cut short
+    ("MIS_TAKEOFF_ALT = 3.5\n\nNO_SUCH_PARAM = 1\n", 3, "no parameter named"),
+    ("MIS_TAKEOFF_ALT = -1\n", 1, "outside"),
+])
+def test_a_corrupt_file_is_reported_defaults_fly_and_it_is_kept(params_file, text, line, why):
+    params_file.write_text(text)
+    s = Sitl("--params", params_file)
+    try:
+        # The first ground station to talk hears about it.
+        s.m.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        st = s.recv("STATUSTEXT", cond=lambda m: "param file" in m.text)
+        assert f"line {line}" in st.text, st.text
+        # All or nothing: the good first line did not apply either.
+        assert value(s, "MIS_TAKEOFF_ALT") == 2.0
+        # A failing read changes nothing and says why.
+        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 0)
+        assert result == MAV.MAV_RESULT_FAILED and any(f"line {line}" in t for t in texts), texts
+        assert params_file.read_text() == text, "nothing written"
+        # A write keeps the corrupt file aside first, and says so.
+        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 1)
+        assert result == MAV.MAV_RESULT_ACCEPTED and any("corrupt" in t for t in texts), texts
+        aside = params_file.with_suffix(".corrupt")
+        assert aside.read_text() == text
+        assert "MIS_TAKEOFF_ALT = 2" in params_file.read_text()
+    finally:
+        s.close()
+    _, err = s.proc.communicate(timeout=5)
+    assert f"line {line}" in err and why in err and "defaults in force" in err, err
