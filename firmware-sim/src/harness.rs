@@ -1,0 +1,133 @@
+//! The receive path without sockets, for the fuzzer (`fuzz/`) and for the
+//! test that replays its corpus: bytes as a UDP datagram -> MAVLink 2 frame
+//! parsing -> every message handler of the gateway -> one controller and
+//! plant tick. After each input the rotor commands must be finite and
+//! within the rotors' speed limits, and the plant state finite.
+
+use mavlink::common::MavMessage;
+use mavlink::Message;
+use omni_control::params::Params;
+use omni_control::FlightController;
+use omni_link::{Gateway, Request, Vitals};
+use omni_model::Vehicle;
+use omni_plant::sensors::{SensorConfig, Sensors};
+use omni_plant::{Plant, PlantConfig, State};
+
+/// A SITL without sockets, fed one input at a time.
+pub struct Harness {
+    plant: Plant,
+    sensors: Sensors,
+    fc: FlightController,
+    gw: Gateway,
+    step: u64,
+}
+
+/// Frames with a valid CRC from `[id u16 LE][len u8][payload]...` chunks,
+/// so that the fuzzer reaches the handlers with arbitrary payloads.
+pub fn frames(mut spec: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut seq = 0u8;
+    while spec.len() >= 3 {
+        let id = u32::from(u16::from_le_bytes([spec[0], spec[1]]));
+        let len = usize::from(spec[2]).min(spec.len() - 3);
+        let payload = &spec[3..3 + len];
+        spec = &spec[3 + len..];
+        let [i0, i1, i2, _] = id.to_le_bytes();
+        let start = out.len();
+        out.extend_from_slice(&[0xFD, len as u8, 0, 0, seq, 255, 190, i0, i1, i2]);
+        out.extend_from_slice(payload);
+        let crc = mavlink::calculate_crc(&out[start + 1..], MavMessage::extra_crc(id));
+        out.extend_from_slice(&crc.to_le_bytes());
+        seq = seq.wrapping_add(1);
+    }
+    out
+}
+
+impl Default for Harness {
+    fn default() -> Self {
+        Harness::new()
+    }
+}
+
+impl Harness {
+    /// The paper vehicle resting on the ground, defaults, two links.
+    pub fn new() -> Harness {
+        let v = Vehicle::paper_default();
+        let plant = match Plant::new(v.clone(), PlantConfig::default(), State::resting(&v)) {
+            Ok(p) => p,
+            Err(e) => unreachable!("the embedded vehicle is valid: {e}"),
+        };
+        let mut sensors = Sensors::new(SensorConfig::default(), plant.config().dt);
+        let mut fc = FlightController::new(&v, Params::default());
+        fc.step(&sensors.sample(&plant));
+        Harness {
+            plant,
+            sensors,
+            fc,
+            gw: Gateway::new(2),
+            step: 0,
+        }
+    }
+
+    /// One fuzz input: byte 0 picks the link (bit 1) and the form (bit 0:
+    /// the rest is `[id][len][payload]` chunks made into valid frames; else
+    /// the rest is the datagram as it is). Then one tick. Err says which
+    /// invariant broke.
+    pub fn feed(&mut self, data: &[u8]) -> Result<(), String> {
+        let Some((&head, rest)) = data.split_first() else {
+            return Ok(());
+        };
+        let datagram = if head & 1 == 1 {
+            frames(rest)
+        } else {
+            rest.to_vec()
+        };
+        let link = usize::from(head >> 1 & 1);
+        let t = self.step as f64 * self.plant.config().dt;
+        let v = Vitals {
+            t,
+            gyro: Default::default(),
+            accel: Default::default(),
+            esc: self.plant.state().rotor_speeds,
+            voltage: 16.0,
+            current: 0.0,
+            consumed_mah: 0.0,
+            remaining: 1.0,
+            load: 0.0,
+            overruns: 0,
+            late_ticks: 0,
+        };
+        let unix_us = 1_765_000_000_000_000 + self.step * 1000;
+        let got = self.gw.ingest(link, &datagram, unix_us, &mut self.fc, &v);
+        for m in &got.replies {
+            // Every reply must encode.
+            if self.gw.encode(link, m, unix_us).is_empty() {
+                return Err(format!("reply {} did not encode", m.message_name()));
+            }
+        }
+        for r in self.gw.take_requests() {
+            if let Request::Rotor { index, failed } = r {
+                self.plant.set_rotor_failed(index, failed);
+            }
+        }
+        let reading = self.sensors.sample(&self.plant);
+        let out = self.fc.step(&reading);
+        let max = self.plant.vehicle().max_speeds();
+        for (i, (n, m)) in out.speeds.iter().zip(max.iter()).enumerate() {
+            if !(n.abs() <= *m) {
+                return Err(format!("rotor {} commanded {n} rad/s (limit {m})", i + 1));
+            }
+        }
+        // As the shell does: the controller's events become STATUSTEXTs.
+        omni_link::events(&self.fc.take_events());
+        self.gw.broadcast(&self.fc);
+        self.gw.periodic(link, &self.fc, &v);
+        self.plant.step(&out.speeds);
+        self.step += 1;
+        let s = self.plant.state();
+        if !(s.position.iter().all(|x| x.is_finite()) && s.velocity.iter().all(|x| x.is_finite())) {
+            return Err(format!("plant state not finite: {s:?}"));
+        }
+        Ok(())
+    }
+}
