@@ -2,13 +2,14 @@
 10 s, at a SITL hovering in real time (--speed 1) with a second client on
 the other link. Measured from the second client:
 
-- the control loop kept its deadline: SYS_STATUS.errors_count1, the SITL's
-  count of ticks whose own work (inputs, controller, plant, outputs, in CPU
-  time) took longer than their 1 ms slot, did not grow during the flood,
-  and simulation time kept pace with the wall clock (at least 98 % of it
-  over the flood). Ticks that ended late for any reason (errors_count2: on
-  this 2-vCPU VM the OS or the host sometimes does not run the process for
-  a millisecond or more, flood or not; the loop then catches up) are
+- the control loop kept its deadline: SYS_STATUS.errors_count1 counts the
+  ticks whose work (inputs, controller, plant, outputs, wall time from start
+  to end) took longer than their 1 ms slot. On this 2-vCPU VM a tick
+  sometimes takes over a millisecond with nothing to do (measured idle, on
+  the ground: 2 in 20,000 ticks, up to 1.7 ms), so the assertion is on the
+  rate: at most 1 in 1,000 ticks during the flood, and simulation time kept
+  pace with the wall clock (at least 98 % of it over the flood). Ticks that
+  ended late for any reason (errors_count2, including a late wake-up) are
   printed, not asserted: they are the machine's figure, in BENCHMARKS.md;
 - the vehicle held its position (within 5 cm);
 - telemetry kept its rates (ATTITUDE 20 Hz, LOCAL_POSITION_NED 20 Hz,
@@ -159,7 +160,7 @@ def test_a_10k_per_second_flood_from_one_client_starves_nobody():
           f"{statistics.median(rtts) * 1e3:.2f} ms, max {max(rtts) * 1e3:.2f} ms; "
           f"loop load {min(loads):.1f}-{max(loads):.1f} %; simulation/wall {ratio:.4f}")
     assert sent >= 100_000 and sent / seconds > 9_500, (sent, seconds)
-    assert over_after == over_before, f"{over_after - over_before} ticks overran their slot"
+    assert over_after - over_before <= 10, f"{over_after - over_before} of 10,000 ticks overran their slot"
     assert worst < 0.05, worst
     assert 0.98 < ratio < 1.02, ratio
     assert answered >= asked - 1 and answered > 40, (answered, asked)  # the last may be in flight

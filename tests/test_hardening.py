@@ -1,5 +1,9 @@
 """System test: 100,000 random and mutated datagrams at both links of a
-hovering `omni-sitl run`: it keeps flying where it was, and keeps answering."""
+hovering `omni-sitl run`: it keeps flying where it was, every tick keeps its
+deadline (SYS_STATUS.errors_count1: ticks whose work took longer than their
+slot, 0.5 ms of wall time at --speed 2; at most 1 in 1,000, as this VM
+sometimes stalls a tick with nothing to do, see test_flood.py), and it keeps
+answering."""
 
 import math
 import random
@@ -79,6 +83,7 @@ def test_a_flood_of_bad_datagrams_changes_nothing():
         hover = probe.state("LOCAL_POSITION_NED")
         assert abs(hover.z + 2.25) < 0.02, hover
 
+        before, t_before = probe.state("SYS_STATUS"), sim_time(probe)
         rng = random.Random(7)
         peers = [next(iter(link.clients)) for link in links]  # udpin: who talked to us
         socks = [link.port for link in links]
@@ -95,6 +100,13 @@ def test_a_flood_of_bad_datagrams_changes_nothing():
         p = probe.state("LOCAL_POSITION_NED")
         worst = max(worst, math.dist((p.x, p.y, p.z), (hover.x, hover.y, hover.z)))
         assert worst < 0.05, worst
+        time.sleep(1.2)  # SYS_STATUS is sent at 1 Hz of simulation time
+        st = probe.state("SYS_STATUS")
+        overruns = st.errors_count1 - before.errors_count1
+        ticks = round((sim_time(probe) - t_before) * 1000)
+        print(f"overruns {overruns} of {ticks} ticks, longest tick {st.errors_count3} us, "
+              f"{st.errors_count2 - before.errors_count2} ticks ended late")
+        assert overruns <= max(1, ticks // 1000), f"{overruns} of {ticks} ticks overran their slot"
         # Still answering, on both links (what queued up meanwhile read first).
         for link in links:
             while link.recv_match(blocking=False) is not None:

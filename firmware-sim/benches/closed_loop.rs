@@ -1,6 +1,6 @@
 //! Headless closed-loop speed through `scenario::fly` (sensors, estimator,
 //! commander, pose PID, allocator, plant at 1 kHz; no CSV): 10 s hovering
-//! at 2 m (the allocator's fast path almost every tick) and 2 s saturated
+//! 0.25 m above where it starts (the allocator's fast path almost every tick) and 2 s saturated
 //! (a body-frame 40 N push while yawing at 2.5 rad/s: more than the rotors
 //! have, the QP every tick). Both start in the air at rest. The bare plant
 //! step is `cargo bench -p omni-plant`.
@@ -19,7 +19,7 @@ fn scenario(stage: &str) -> Scenario {
 }
 
 fn bench(c: &mut Criterion) {
-    let hover = scenario("duration = 10.0\nsetpoint = { position = [0.0, 0.0, -2.25] }");
+    let hover = scenario("duration = 10.0\nsetpoint = { position = [0.0, 0.0, -2.5] }");
     let saturated = scenario(
         "duration = 2.0\nsetpoint = { force = [40.0, 0.0, 0.0], rates = [0.0, 0.0, 2.5] }",
     );

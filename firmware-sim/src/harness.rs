@@ -96,6 +96,7 @@ impl Harness {
             load: 0.0,
             overruns: 0,
             late_ticks: 0,
+            longest_tick: 0.0,
         };
         let unix_us = 1_765_000_000_000_000 + self.step * 1000;
         let got = self.gw.ingest(link, &datagram, unix_us, &mut self.fc, &v);

@@ -2,7 +2,8 @@
 //! [`Scenario::idle`]: resting, waiting for commands) through the same core
 //! tick as `omni-sitl sim`, with a shell around it that owns the network
 //! and the clock: before each tick it drains every link's UDP socket (non-
-//! blocking, at most [`DATAGRAMS_PER_TICK`] per link), so what a client sent
+//! blocking, round robin, at most [`DATAGRAMS_PER_TICK`] per link and
+//! [`INPUT_SHARE`] of the tick's slot), so what a client sent
 //! takes effect at that tick boundary; after it, it sends what is due and
 //! sleeps until the tick's wall-clock deadline (`speed` times faster than
 //! real time). No threads, no async runtime. Inputs can be recorded with
@@ -27,6 +28,9 @@ use crate::scenario::{self, Row, Scenario, Shell};
 /// At most this many datagrams are read per link per tick (64,000 a second
 /// at 1 kHz): a flood waits in the socket buffer instead of starving the loop.
 pub const DATAGRAMS_PER_TICK: usize = 64;
+
+/// Share of a tick's slot of wall time that reading input may use (paced runs).
+pub const INPUT_SHARE: f64 = 0.3;
 
 /// What `omni-sitl run` was asked for.
 pub struct RunConfig {
@@ -65,21 +69,6 @@ struct Input {
     unix_us: u64,
     link: u8,
     bytes: Vec<u8>,
-}
-
-/// CPU time this thread has used, s (what a tick's own work costs, whether
-/// or not the OS ran something else in between).
-fn thread_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return 0.0;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 fn unix_us() -> u64 {
@@ -132,10 +121,10 @@ fn read_inputs(path: &Path) -> anyhow::Result<Vec<Input>> {
     Ok(out)
 }
 
-/// Tick timing in paced mode. A tick overruns when its own work (inputs,
-/// controller, plant, outputs; CPU time) takes longer than its slot of wall
-/// time: the loop's fault. It is late when it ends after its slot, for whatever
-/// reason (on a shared VM, mostly the OS or the host not running us).
+/// Tick timing in paced mode. A tick overruns when its work (inputs,
+/// controller, plant, outputs: wall time from its start to its end) takes
+/// longer than its slot. It is late when it ends after its slot, also when
+/// it started late (the OS or the host did not wake us in time).
 #[derive(Debug, Default, Clone, Copy)]
 struct Timing {
     /// Ticks whose work took longer than one slot.
@@ -146,7 +135,7 @@ struct Timing {
     late: u64,
     /// Worst lateness, s.
     worst: f64,
-    /// CPU time spent in ticks in the current window, s.
+    /// Wall time spent working in the current window, s.
     busy: f64,
     /// Share of wall time busy over the last window.
     load: f64,
@@ -170,8 +159,8 @@ struct Net {
     /// Told to each link's first peer.
     boot_warnings: Vec<String>,
     start: Instant,
-    /// Thread CPU time at the tick's start, s.
-    tick_cpu: f64,
+    /// When the tick's work began.
+    tick_start: Instant,
     step: u64,
     /// Ticks done.
     ticks: u64,
@@ -194,6 +183,7 @@ impl Net {
             load: self.timing.load,
             overruns: self.timing.overruns,
             late_ticks: self.timing.late,
+            longest_tick: self.timing.longest,
         }
     }
 
@@ -351,20 +341,34 @@ impl Shell for Net {
         if self.stop_at.is_some_and(|s| step >= s) {
             return false;
         }
-        if self.speed.is_finite() {
-            self.tick_cpu = thread_cpu_s();
-        }
+        self.tick_start = Instant::now();
+
         while let Some(i) = self.replay.next_if(|i| i.step <= step) {
             self.input(usize::from(i.link), &i.bytes, i.unix_us, None, fc, plant);
         }
+        // Round robin over the links, one datagram each per round, until
+        // every socket is empty, or DATAGRAMS_PER_TICK rounds, or (paced)
+        // INPUT_SHARE of the tick's slot is used: the rest waits in the
+        // socket buffers for the next tick, so no flood delays the control.
+        let budget = self.speed.is_finite().then(|| {
+            let slot = Duration::from_secs_f64(self.dt / self.speed);
+            Instant::now() + slot.mul_f64(INPUT_SHARE)
+        });
         let mut buf = std::mem::take(&mut self.buf);
-        for k in 0..self.links.len() {
-            for _ in 0..DATAGRAMS_PER_TICK {
+        let mut open = vec![true; self.links.len()];
+        for _ in 0..DATAGRAMS_PER_TICK {
+            if budget.is_some_and(|b| Instant::now() > b) || !open.iter().any(|o| *o) {
+                break;
+            }
+            for (k, is_open) in open.iter_mut().enumerate() {
+                if !*is_open {
+                    continue;
+                }
                 // Until WouldBlock (or any error: a bad datagram is dropped).
-                let Ok((n, from)) = self.links[k].socket.recv_from(&mut buf) else {
-                    break;
-                };
-                self.input(k, &buf[..n], unix_us(), Some(from), fc, plant);
+                match self.links[k].socket.recv_from(&mut buf) {
+                    Ok((n, from)) => self.input(k, &buf[..n], unix_us(), Some(from), fc, plant),
+                    Err(_) => *is_open = false,
+                }
             }
         }
         self.buf = buf;
@@ -405,13 +409,10 @@ impl Shell for Net {
         let now = self.start.elapsed().as_secs_f64();
         let late = now - deadline;
         if late > 0.0 {
-            if std::env::var_os("OMNI_DEBUG_LATE").is_some() {
-                eprintln!("late tick {steps}: {:.3} ms", late * 1e3);
-            }
             self.timing.late += 1;
             self.timing.worst = self.timing.worst.max(late);
         }
-        let work = thread_cpu_s() - self.tick_cpu;
+        let work = self.tick_start.elapsed().as_secs_f64();
         self.timing.busy += work;
         self.timing.longest = self.timing.longest.max(work);
         if work > period {
@@ -527,7 +528,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         params_corrupt,
         boot_warnings,
         start: now,
-        tick_cpu: 0.0,
+        tick_start: now,
         step: 0,
         ticks: 0,
         timing: Timing::default(),

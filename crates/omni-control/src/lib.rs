@@ -157,15 +157,41 @@ pub struct MissionProgress {
 
 struct Gains {
     revision: u64,
+    limits: Limits,
     pose: PoseGains,
     pos: Shaping,
     att: Shaping,
     est: EstimatorGains,
 }
 
+/// Parameters read every tick, looked up once per parameter change.
+#[derive(Debug, Clone, Copy)]
+struct Limits {
+    fd_rotor_tol: f64,
+    fd_rotor_t: f64,
+    com_of_loss_t: f64,
+    com_obl_hold_t: f64,
+    nav_dll_act: i32,
+    com_dl_loss_t: f64,
+    gf_max_hor_dist: f64,
+    gf_max_ver_dist: f64,
+    gf_action: i32,
+}
+
 fn gains(p: &Params) -> Gains {
     Gains {
         revision: p.revision(),
+        limits: Limits {
+            fd_rotor_tol: p.value("FD_ROTOR_TOL"),
+            fd_rotor_t: p.value("FD_ROTOR_T"),
+            com_of_loss_t: p.value("COM_OF_LOSS_T"),
+            com_obl_hold_t: p.value("COM_OBL_HOLD_T"),
+            nav_dll_act: p.value("NAV_DLL_ACT") as i32,
+            com_dl_loss_t: p.value("COM_DL_LOSS_T"),
+            gf_max_hor_dist: p.value("GF_MAX_HOR_DIST"),
+            gf_max_ver_dist: p.value("GF_MAX_VER_DIST"),
+            gf_action: p.value("GF_ACTION") as i32,
+        },
         pose: PoseGains {
             pos_kp: p.value("POS_KP"),
             pos_kd: p.value("POS_KD"),
@@ -684,8 +710,8 @@ impl FlightController {
             self.fault_time = [0.0; N_ROTORS];
             return;
         }
-        let tol = self.params.value("FD_ROTOR_TOL");
-        let hold = self.params.value("FD_ROTOR_T");
+        let tol = self.gains.limits.fd_rotor_tol;
+        let hold = self.gains.limits.fd_rotor_t;
         let mut changed = false;
         for i in 0..N_ROTORS {
             if self.failed[i] {
@@ -724,7 +750,7 @@ impl FlightController {
         if self.mode == Mode::Offboard {
             let stale = self
                 .offboard
-                .is_none_or(|(_, ts)| t - ts > self.params.value("COM_OF_LOSS_T"));
+                .is_none_or(|(_, ts)| t - ts > self.gains.limits.com_of_loss_t);
             if stale {
                 self.say(true, "failsafe: offboard setpoints lost, holding");
                 // As PX4 without RC: hold in AUTO.LOITER (POSCTL wants sticks).
@@ -733,7 +759,7 @@ impl FlightController {
             }
         }
         if let Some(since) = self.offboard_lost {
-            if self.mode == Mode::Loiter && t - since >= self.params.value("COM_OBL_HOLD_T") {
+            if self.mode == Mode::Loiter && t - since >= self.gains.limits.com_obl_hold_t {
                 self.offboard_lost = None;
                 self.say(true, "failsafe: offboard still lost, landing");
                 self.enter(Mode::Land);
@@ -742,9 +768,8 @@ impl FlightController {
             }
         }
         // Ground link lost.
-        let action = self.params.value("NAV_DLL_ACT") as i32;
-        if action > 0 && !self.link_lost && t - self.link_last > self.params.value("COM_DL_LOSS_T")
-        {
+        let action = self.gains.limits.nav_dll_act;
+        if action > 0 && !self.link_lost && t - self.link_last > self.gains.limits.com_dl_loss_t {
             self.link_lost = true;
             self.say(true, "failsafe: ground link lost");
             self.failsafe_action(action, "link loss");
@@ -752,12 +777,12 @@ impl FlightController {
         // Geofence.
         let e = *self.estimate();
         let d = e.position - self.home;
-        let out = d.xy().norm() > self.params.value("GF_MAX_HOR_DIST")
-            || -d.z > self.params.value("GF_MAX_VER_DIST");
+        let out = d.xy().norm() > self.gains.limits.gf_max_hor_dist
+            || -d.z > self.gains.limits.gf_max_ver_dist;
         if out && !self.fence_breached {
             self.fence_breached = true;
             self.say(true, "geofence breached");
-            let action = self.params.value("GF_ACTION") as i32;
+            let action = self.gains.limits.gf_action;
             self.failsafe_action(
                 match action {
                     2 => 1,

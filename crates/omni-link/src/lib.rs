@@ -48,12 +48,14 @@ pub struct Vitals {
     pub remaining: f64,
     /// Share of wall time the loop spent working, 0..1 (SYS_STATUS load).
     pub load: f64,
-    /// Ticks whose own work took longer than their slot of wall time so far
-    /// (SYS_STATUS errors_count1).
+    /// Ticks whose work (wall time, start to end) took longer than their
+    /// slot so far (SYS_STATUS errors_count1).
     pub overruns: u64,
     /// Ticks that ended after their slot of wall time so far, for any
     /// reason (SYS_STATUS errors_count2).
     pub late_ticks: u64,
+    /// Longest wall time of one tick's work so far, s (SYS_STATUS errors_count3, in us).
+    pub longest_tick: f64,
 }
 
 /// What the shell must do for a command the gateway accepted or passed on.
@@ -1132,6 +1134,7 @@ impl Gateway {
                     errors_comm: self.dropped.min(u64::from(u16::MAX)) as u16,
                     errors_count1: v.overruns.min(u64::from(u16::MAX)) as u16,
                     errors_count2: v.late_ticks.min(u64::from(u16::MAX)) as u16,
+                    errors_count3: (v.longest_tick * 1e6).round().clamp(0.0, 65535.0) as u16,
                     voltage_battery: (v.voltage * 1000.0) as u16,
                     current_battery: (v.current * 100.0) as i16,
                     battery_remaining: (v.remaining * 100.0).round() as i8,

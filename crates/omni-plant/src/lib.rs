@@ -140,8 +140,102 @@ pub struct Plant {
     on_ground: bool,
     failed: [bool; N_ROTORS],
     external: ExternalWrench,
-    /// P_i x X_i per rotor, body FRD, m.
-    lever: [Vector3<f64>; N_ROTORS],
+    /// The rotors' aerodynamics, laid out for all eight at once.
+    aero: Aero,
+}
+
+/// Thrust, drag torque and momentum of all rotors as a few 3x8 products:
+/// the per-rotor propeller model (`Propeller::thrust`, `drag_torque`)
+/// unrolled into arrays, so one pass over eight speeds gives force and
+/// torque. Tested against the per-rotor model.
+#[derive(Debug, Clone)]
+struct Aero {
+    /// Speed range of the coefficient data, rad/s (held constant outside).
+    lo: RotorVector,
+    hi: RotorVector,
+    /// C_T and C_P at `lo`, and their slopes per rad/s.
+    ct0: RotorVector,
+    ct_slope: RotorVector,
+    cp0: RotorVector,
+    cp_slope: RotorVector,
+    /// rho D^4 / (2 pi)^2: T = C_T kt n |n| (forward).
+    kt: RotorVector,
+    /// rho D^5 / (2 pi)^3: Q = C_P kq n |n|.
+    kq: RotorVector,
+    /// Reverse thrust ratio.
+    reverse: RotorVector,
+    /// Rotor axes X_i as columns, body FRD.
+    axes: Matrix3x8,
+    /// P_i x X_i as columns, m.
+    levers: Matrix3x8,
+    /// -spin_i X_i as columns (zero when drag torque is off): torque per N m of drag.
+    drag_axes: Matrix3x8,
+    /// spin_i I_r X_i as columns: rotor momentum per rad/s, kg m^2.
+    momentum: Matrix3x8,
+}
+
+/// A 3x8 matrix: one column per rotor.
+type Matrix3x8 = nalgebra::SMatrix<f64, 3, N_ROTORS>;
+
+impl Aero {
+    fn new(v: &Vehicle) -> Aero {
+        use std::f64::consts::PI;
+        let rho = v.air_density();
+        let rotors = v.rotors();
+        let each =
+            |f: &dyn Fn(&omni_model::Rotor) -> f64| RotorVector::from_fn(|i, _| f(&rotors[i]));
+        let lo = each(&|r| r.propeller.rpm_min * omni_model::RPM);
+        let hi = each(&|r| r.propeller.rpm_max * omni_model::RPM);
+        let slope = |c: [f64; 2], i: usize| (c[1] - c[0]) / (hi[i] - lo[i]);
+        let drag = v.spec().drag_torque;
+        let ir = v.spec().rotor_inertia;
+        Aero {
+            lo,
+            hi,
+            ct0: each(&|r| r.propeller.ct[0]),
+            ct_slope: RotorVector::from_fn(|i, _| slope(rotors[i].propeller.ct, i)),
+            cp0: each(&|r| r.propeller.cp[0]),
+            cp_slope: RotorVector::from_fn(|i, _| slope(rotors[i].propeller.cp, i)),
+            kt: each(&|r| rho * r.propeller.diameter.powi(4) / (4.0 * PI * PI)),
+            kq: each(&|r| rho * r.propeller.diameter.powi(5) / (8.0 * PI * PI * PI)),
+            reverse: each(&|r| r.propeller.reverse_ct_ratio),
+            axes: Matrix3x8::from_fn(|k, i| rotors[i].axis[k]),
+            levers: Matrix3x8::from_fn(|k, i| rotors[i].position.cross(&rotors[i].axis)[k]),
+            drag_axes: Matrix3x8::from_fn(|k, i| {
+                if drag {
+                    -rotors[i].spin.sign() * rotors[i].axis[k]
+                } else {
+                    0.0
+                }
+            }),
+            momentum: Matrix3x8::from_fn(|k, i| rotors[i].spin.sign() * ir * rotors[i].axis[k]),
+        }
+    }
+
+    /// Signed thrusts (N) and drag torques (N m, signed like the speed) at
+    /// signed speeds (rad/s).
+    fn thrust_and_drag(&self, n: &RotorVector) -> (RotorVector, RotorVector) {
+        let mut thrust = RotorVector::zeros();
+        let mut drag = RotorVector::zeros();
+        for i in 0..N_ROTORS {
+            let s = n[i];
+            let a = s.abs();
+            let x = a.clamp(self.lo[i], self.hi[i]) - self.lo[i];
+            let s2 = s * a;
+            let ct = self.ct0[i] + x * self.ct_slope[i];
+            let cp = self.cp0[i] + x * self.cp_slope[i];
+            let t = ct * self.kt[i] * s2;
+            thrust[i] = if s >= 0.0 { t } else { self.reverse[i] * t };
+            drag[i] = cp * self.kq[i] * s2;
+        }
+        (thrust, drag)
+    }
+
+    /// Rotor force and torque on the body, body FRD (N, N m), at speeds (rad/s).
+    fn wrench(&self, n: &RotorVector) -> (Vector3<f64>, Vector3<f64>) {
+        let (t, q) = self.thrust_and_drag(n);
+        (self.axes * t, self.levers * t + self.drag_axes * q)
+    }
 }
 
 impl Plant {
@@ -162,10 +256,7 @@ impl Plant {
             && depth > -1e-9
             && initial.velocity.norm() < 1e-9
             && initial.rates.norm() < 1e-9;
-        let lever = vehicle
-            .rotors()
-            .each_ref()
-            .map(|r| r.position.cross(&r.axis));
+        let aero = Aero::new(&vehicle);
         Ok(Plant {
             vehicle,
             config,
@@ -174,7 +265,7 @@ impl Plant {
             on_ground,
             failed: [false; N_ROTORS],
             external: ExternalWrench::default(),
-            lever,
+            aero,
         })
     }
 
@@ -324,31 +415,12 @@ impl Plant {
 
     /// Rotor force and torque (thrust, its moment, drag torque), body FRD.
     fn rotor_forces(&self, speeds: &RotorVector) -> (Vector3<f64>, Vector3<f64>) {
-        let rho = self.vehicle.air_density();
-        let drag = self.vehicle.spec().drag_torque;
-        let mut f = Vector3::zeros();
-        let mut t = Vector3::zeros();
-        for (i, r) in self.vehicle.rotors().iter().enumerate() {
-            let thrust = r.propeller.thrust(speeds[i], rho);
-            f += r.axis * thrust;
-            t += self.lever[i] * thrust;
-            if drag {
-                t -= r.axis * (r.spin.sign() * r.propeller.drag_torque(speeds[i], rho));
-            }
-        }
-        (f, t)
+        self.aero.wrench(speeds)
     }
 
     /// Angular momentum of the rotors relative to the body, body FRD.
     fn rotor_momentum(&self, speeds: &RotorVector) -> Vector3<f64> {
-        let ir = self.vehicle.spec().rotor_inertia;
-        self.vehicle
-            .rotors()
-            .iter()
-            .zip(speeds.iter())
-            .fold(Vector3::zeros(), |h, (r, n)| {
-                h + r.axis * (r.spin.sign() * ir * n)
-            })
+        self.aero.momentum * speeds
     }
 
     /// Time derivative of the packed state under constant speed commands.
@@ -386,5 +458,42 @@ impl Plant {
         d.fixed_rows_mut::<3>(10).copy_from(&w_dot);
         d.fixed_rows_mut::<N_ROTORS>(13).copy_from(&n_dot);
         d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unrolled aerodynamics equal the per-rotor propeller model, over
+    /// speeds of both signs, below, inside and above the data range.
+    #[test]
+    fn unrolled_rotor_wrench_matches_the_propeller_model() {
+        let v = Vehicle::paper_default();
+        let aero = Aero::new(&v);
+        let rho = v.air_density();
+        let max = v.max_speeds();
+        for k in 0..200 {
+            let n = RotorVector::from_fn(|i, _| {
+                let u = ((k * 37 + i * 11) % 200) as f64 / 100.0 - 1.0;
+                1.1 * u * max[i]
+            });
+            let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
+            for (i, r) in v.rotors().iter().enumerate() {
+                let thrust = r.propeller.thrust(n[i], rho);
+                f += r.axis * thrust;
+                t += r.position.cross(&r.axis) * thrust;
+                t -= r.axis * (r.spin.sign() * r.propeller.drag_torque(n[i], rho));
+            }
+            let (fa, ta) = aero.wrench(&n);
+            assert!(
+                (fa - f).norm() < 1e-12 * (1.0 + f.norm()),
+                "{k}: {fa} vs {f}"
+            );
+            assert!(
+                (ta - t).norm() < 1e-12 * (1.0 + t.norm()),
+                "{k}: {ta} vs {t}"
+            );
+        }
     }
 }
