@@ -9,6 +9,7 @@ time), and resident memory of the process (VmRSS, VmHWM).
 
 import argparse
 import os
+import random
 import socket
 import statistics
 import subprocess
@@ -54,9 +55,14 @@ def main():
     try:
         if m.wait_heartbeat(timeout=5) is None:
             sys.exit("bench: no heartbeat within 5 s")
-        # Round trips: one command at a time, the next after its ack.
+        # Round trips: one command at a time, the next after its ack and a
+        # random pause (0-1 ms), so that sends fall at every phase of the
+        # 1 kHz tick (back to back they would lock to one phase).
         rtts = []
         for _ in range(args.commands):
+            pause = time.perf_counter() + random.random() * 1e-3
+            while time.perf_counter() < pause:
+                pass
             t0 = time.perf_counter()
             m.mav.command_long_send(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0, mav.MAVLINK_MSG_ID_HEARTBEAT,
                                     0, 0, 0, 0, 0, 0)
@@ -78,9 +84,15 @@ def main():
             end = time.time() + args.seconds
             while time.time() < end:
                 msg = m.recv_match(blocking=True, timeout=0.5)
-                if msg is None or not hasattr(msg, "time_boot_ms"):
+                if msg is None:
                     continue
-                seen.setdefault(msg.get_type(), []).append((time.time(), msg.time_boot_ms / 1000.0))
+                if hasattr(msg, "time_boot_ms"):
+                    stamp = msg.time_boot_ms / 1000.0
+                elif hasattr(msg, "time_usec"):
+                    stamp = msg.time_usec / 1e6
+                else:
+                    continue
+                seen.setdefault(msg.get_type(), []).append((time.time(), stamp))
             for kind in ("ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "HIGHRES_IMU"):
                 s = seen.get(kind, [])
                 if len(s) > 2:

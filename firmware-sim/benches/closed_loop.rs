@@ -1,5 +1,5 @@
 //! Headless closed-loop speed through `scenario::fly` (sensors, estimator,
-//! commander, pose PID, allocator, plant at 1 kHz; no CSV): 10 s hovering
+//! commander, pose PID, allocator, plant at 1 kHz; no rows): 10 s hovering
 //! 0.25 m above where it starts (the allocator's fast path almost every tick) and 2 s saturated
 //! (a body-frame 40 N push while yawing at 2.5 rad/s: more than the rotors
 //! have, the QP every tick). Both start in the air at rest. The bare plant
@@ -26,10 +26,10 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("closed_loop");
     g.sample_size(20);
     g.bench_function("hover_10s", |b| {
-        b.iter(|| scenario::fly(&hover, |_| {}, &mut Headless::default()))
+        b.iter(|| scenario::fly(&hover, None, &mut Headless::default()))
     });
     g.bench_function("saturated_2s", |b| {
-        b.iter(|| scenario::fly(&saturated, |_| {}, &mut Headless::default()))
+        b.iter(|| scenario::fly(&saturated, None, &mut Headless::default()))
     });
     g.finish();
 }

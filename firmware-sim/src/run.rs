@@ -535,17 +535,19 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         buf: vec![0u8; 65536],
     };
     let mut out_err = None;
-    scenario::fly(
-        &scenario,
-        |row: &Row| {
-            if let Some(w) = out.as_mut() {
-                if let Err(e) = writeln!(w, "{}", row.csv()) {
-                    out_err.get_or_insert(e);
-                }
+    let mut write_row = |row: &Row| {
+        if let Some(w) = out.as_mut() {
+            if let Err(e) = writeln!(w, "{}", row.csv()) {
+                out_err.get_or_insert(e);
             }
-        },
-        &mut net,
-    );
+        }
+    };
+    let sink: Option<&mut dyn FnMut(&Row)> = if cfg.out.is_some() {
+        Some(&mut write_row)
+    } else {
+        None
+    };
+    scenario::fly(&scenario, sink, &mut net);
     if let Some(e) = out_err {
         return Err(e).context("cannot write the trajectory CSV");
     }

@@ -666,7 +666,8 @@ fn give(fc: &mut FlightController, cmd: Command, shell: &mut impl Shell, t: f64)
 /// Flies a scenario headless: [`fly`] with the [`Headless`] shell.
 pub fn run(scenario: &Scenario, sink: impl FnMut(&Row)) -> Outcome {
     let mut shell = Headless::default();
-    let (plant, controller) = fly(scenario, sink, &mut shell);
+    let mut sink = sink;
+    let (plant, controller) = fly(scenario, Some(&mut sink), &mut shell);
     Outcome {
         plant,
         controller,
@@ -674,13 +675,14 @@ pub fn run(scenario: &Scenario, sink: impl FnMut(&Row)) -> Outcome {
     }
 }
 
-/// Flies a scenario, calling `sink` for every logged row (t = 0, every
+/// Flies a scenario, calling `sink` (if any: without one, no rows are made,
+/// not even the unwrapped angles) for every logged row (t = 0, every
 /// `log_every` steps, and each stage's end). Every step the sensors sample
 /// the plant and the flight controller steps; open-loop wrench stages then
 /// bypass its output. Returns the plant and controller at the end.
 pub fn fly(
     scenario: &Scenario,
-    mut sink: impl FnMut(&Row),
+    mut sink: Option<&mut dyn FnMut(&Row)>,
     shell: &mut impl Shell,
 ) -> (Plant, FlightController) {
     let s = scenario;
@@ -769,8 +771,10 @@ pub fn fly(
         };
         apply(&mut plant, &disturbance);
         if step == 0 {
-            let (t, n) = columns(&plant);
-            sink(&row(&plant, unwrap.0, t, n));
+            if let Some(sink) = sink.as_mut() {
+                let (t, n) = columns(&plant);
+                sink(&row(&plant, unwrap.0, t, n));
+            }
         }
         while step < stage_start.saturating_add(stage.steps) {
             while let Some(e) = events.next_if(|e| e.step <= step) {
@@ -796,10 +800,15 @@ pub fn fly(
             }
             shell.after(&fc, &plant, &reading, &said);
             step += 1;
-            let rpy = unwrap.next(euler(&plant.state().attitude));
-            if step.is_multiple_of(s.log_every) || step == stage_start.saturating_add(stage.steps) {
-                let (t, n) = columns(&plant);
-                sink(&row(&plant, rpy, t, n));
+            if let Some(sink) = sink.as_mut() {
+                // Every step, so that the angles stay continuous between rows.
+                let rpy = unwrap.next(euler(&plant.state().attitude));
+                if step.is_multiple_of(s.log_every)
+                    || step == stage_start.saturating_add(stage.steps)
+                {
+                    let (t, n) = columns(&plant);
+                    sink(&row(&plant, rpy, t, n));
+                }
             }
         }
     }
