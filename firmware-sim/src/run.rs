@@ -165,7 +165,10 @@ struct Net {
     /// Ticks done.
     ticks: u64,
     timing: Timing,
+    /// Receive buffer and which links may still have input this tick
+    /// (kept between ticks: no allocation per tick).
     buf: Vec<u8>,
+    open: Vec<bool>,
 }
 
 impl Net {
@@ -355,7 +358,9 @@ impl Shell for Net {
             Instant::now() + slot.mul_f64(INPUT_SHARE)
         });
         let mut buf = std::mem::take(&mut self.buf);
-        let mut open = vec![true; self.links.len()];
+        let mut open = std::mem::take(&mut self.open);
+        open.clear();
+        open.resize(self.links.len(), true);
         for _ in 0..DATAGRAMS_PER_TICK {
             if budget.is_some_and(|b| Instant::now() > b) || !open.iter().any(|o| *o) {
                 break;
@@ -372,6 +377,7 @@ impl Shell for Net {
             }
         }
         self.buf = buf;
+        self.open = open;
         true
     }
 
@@ -533,6 +539,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         ticks: 0,
         timing: Timing::default(),
         buf: vec![0u8; 65536],
+        open: Vec::new(),
     };
     let mut out_err = None;
     let mut write_row = |row: &Row| {
