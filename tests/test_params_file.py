@@ -1,6 +1,7 @@
 """The SITL's parameter file (`--params FILE`): read at start, read again
 and written by MAV_CMD_PREFLIGHT_STORAGE (param1 0 read, 1 write, 2 reset
-to defaults), as PX4 does with its parameter storage.
+to defaults), as PX4 does with its parameter storage: on the ground only,
+and at most one request a second (of simulation time).
 
 A corrupt or partial file is reported with its line (on stderr and, to the
 first ground station that talks, in a STATUSTEXT), the defaults fly, and
@@ -8,14 +9,22 @@ the file is never overwritten silently: a write first keeps it aside as
 FILE.corrupt and says so.
 """
 
+import time
+
 import pytest
 
-from test_mavlink import MAV, Sitl
+from test_mavlink import MAV, SPEED, Sitl
 
 
 def value(s, name):
     s.m.mav.param_request_read_send(1, 1, name.encode(), -1)
     return s.recv("PARAM_VALUE", cond=lambda m: m.param_id == name).param_value
+
+
+def storage(s, action):
+    """MAV_CMD_PREFLIGHT_STORAGE, a second of simulation time after the last."""
+    time.sleep(1.1 / SPEED)
+    return s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, action)
 
 
 @pytest.fixture
@@ -32,18 +41,25 @@ def test_a_good_file_is_loaded_and_written_back(params_file):
         assert s.recv("PARAM_VALUE", cond=lambda m: m.param_id == "MIS_TAKEOFF_ALT").param_value == 4.0
         assert "4" not in params_file.read_text().split("MIS_TAKEOFF_ALT")[1].splitlines()[0], \
             "a set alone does not write the file"
-        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 1)
+        result, texts = storage(s, 1)
         assert result == MAV.MAV_RESULT_ACCEPTED and any("written" in t for t in texts), texts
         assert "MIS_TAKEOFF_ALT = 4" in params_file.read_text()
         # Reset to defaults, then read the file back.
-        result, _ = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 2)
+        result, _ = storage(s, 2)
         assert result == MAV.MAV_RESULT_ACCEPTED
         assert value(s, "MIS_TAKEOFF_ALT") == 2.0
-        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 0)
+        result, texts = storage(s, 0)
         assert result == MAV.MAV_RESULT_ACCEPTED and any("read" in t for t in texts), texts
         assert value(s, "MIS_TAKEOFF_ALT") == 4.0 and value(s, "POS_KP") == 1.5
-        result, _ = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 7)
+        result, _ = storage(s, 7)
         assert result == MAV.MAV_RESULT_DENIED
+        # Back to back: the second waits its turn; in the air: refused.
+        assert storage(s, 1)[0] == MAV.MAV_RESULT_ACCEPTED
+        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 1)
+        assert result == MAV.MAV_RESULT_TEMPORARILY_REJECTED and any("a second" in t for t in texts), texts
+        assert s.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
+        result, texts = storage(s, 2)
+        assert result == MAV.MAV_RESULT_DENIED and any("armed" in t for t in texts), texts
     finally:
         s.close()
 
@@ -65,13 +81,13 @@ def test_a_corrupt_file_is_reported_defaults_fly_and_it_is_kept(params_file, tex
         # All or nothing: the good first line did not apply either.
         assert value(s, "MIS_TAKEOFF_ALT") == 2.0
         # A failing read changes nothing and says why.
-        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 0)
+        result, texts = storage(s, 0)
         assert result == MAV.MAV_RESULT_FAILED and any(f"line {line}" in t for t in texts), texts
         assert params_file.read_text() == text, "nothing written"
         # A write keeps the corrupt file aside first, and says so.
-        result, texts = s.command(MAV.MAV_CMD_PREFLIGHT_STORAGE, 1)
+        result, texts = storage(s, 1)
         assert result == MAV.MAV_RESULT_ACCEPTED and any("corrupt" in t for t in texts), texts
-        aside = params_file.with_suffix(".corrupt")
+        aside = params_file.with_name(params_file.name + ".corrupt")
         assert aside.read_text() == text
         assert "MIS_TAKEOFF_ALT = 2" in params_file.read_text()
     finally:

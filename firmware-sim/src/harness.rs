@@ -18,13 +18,20 @@ pub struct Harness {
     plant: Plant,
     sensors: Sensors,
     fc: FlightController,
+    /// Two gateways on the same controller: without and with signing.
     gw: Gateway,
+    gw_signed: Gateway,
     step: u64,
 }
 
+/// The signing key of the harness's signed gateway.
+pub const KEY: [u8; 32] = [0x42; 32];
+
 /// Frames with a valid CRC from `[id u16 LE][len u8][payload]...` chunks,
-/// so that the fuzzer reaches the handlers with arbitrary payloads.
-pub fn frames(mut spec: &[u8]) -> Vec<u8> {
+/// so that the fuzzer reaches the handlers with arbitrary payloads; with
+/// `sign`, each frame is also signed with [`KEY`] (link id 1, timestamps
+/// from `ts` up), so that it reaches them through the signing check too.
+pub fn frames(mut spec: &[u8], sign: Option<u64>) -> Vec<u8> {
     let mut out = Vec::new();
     let mut seq = 0u8;
     while spec.len() >= 3 {
@@ -33,11 +40,24 @@ pub fn frames(mut spec: &[u8]) -> Vec<u8> {
         let payload = &spec[3..3 + len];
         spec = &spec[3 + len..];
         let [i0, i1, i2, _] = id.to_le_bytes();
-        let start = out.len();
-        out.extend_from_slice(&[0xFD, len as u8, 0, 0, seq, 255, 190, i0, i1, i2]);
-        out.extend_from_slice(payload);
-        let crc = mavlink::calculate_crc(&out[start + 1..], MavMessage::extra_crc(id));
-        out.extend_from_slice(&crc.to_le_bytes());
+        let flags = u8::from(sign.is_some());
+        let mut f = vec![0xFD, len as u8, flags, 0, seq, 255, 190, i0, i1, i2];
+        f.extend_from_slice(payload);
+        let crc = mavlink::calculate_crc(&f[1..], MavMessage::extra_crc(id));
+        f.extend_from_slice(&crc.to_le_bytes());
+        if let Some(ts) = sign {
+            f.push(1);
+            f.extend_from_slice(&(ts + u64::from(seq)).to_le_bytes()[..6]);
+            f.extend_from_slice(&[0; 6]);
+            let mut r = mavlink::peek_reader::PeekReader::new(&f[..]);
+            if let Ok(raw) = mavlink::read_v2_raw_message::<MavMessage, _>(&mut r) {
+                let mut sig = [0u8; 6];
+                raw.calculate_signature(&KEY, &mut sig);
+                let n = f.len();
+                f[n - 6..].copy_from_slice(&sig);
+            }
+        }
+        out.extend_from_slice(&f);
         seq = seq.wrapping_add(1);
     }
     out
@@ -60,27 +80,39 @@ impl Harness {
         let mut sensors = Sensors::new(SensorConfig::default(), plant.config().dt);
         let mut fc = FlightController::new(&v, Params::default());
         fc.step(&sensors.sample(&plant));
+        let mut gw_signed = Gateway::new(2);
+        gw_signed.require_signing(KEY);
         Harness {
             plant,
             sensors,
             fc,
             gw: Gateway::new(2),
+            gw_signed,
             step: 0,
         }
     }
 
-    /// One fuzz input: byte 0 picks the link (bit 1) and the form (bit 0:
-    /// the rest is `[id][len][payload]` chunks made into valid frames; else
-    /// the rest is the datagram as it is). Then one tick. Err says which
-    /// invariant broke.
+    /// One fuzz input: byte 0 picks the form (bit 0: the rest is
+    /// `[id][len][payload]` chunks made into valid frames, bit 3: signed
+    /// with [`KEY`]; else the rest is the datagram as it is), the link
+    /// (bit 1) and the gateway (bit 2: the one requiring signing). Then one
+    /// tick. Err says which invariant broke. Storage requests are dropped
+    /// (no file here).
     pub fn feed(&mut self, data: &[u8]) -> Result<(), String> {
         let Some((&head, rest)) = data.split_first() else {
             return Ok(());
         };
+        let unix_us = 1_765_000_000_000_000 + self.step * 1000;
         let datagram = if head & 1 == 1 {
-            frames(rest)
+            let ts = omni_link::signing::timestamp(unix_us) + self.step * 256;
+            frames(rest, (head & 8 != 0).then_some(ts))
         } else {
             rest.to_vec()
+        };
+        let gw = if head & 4 != 0 {
+            &mut self.gw_signed
+        } else {
+            &mut self.gw
         };
         let link = usize::from(head >> 1 & 1);
         let t = self.step as f64 * self.plant.config().dt;
@@ -98,15 +130,14 @@ impl Harness {
             late_ticks: 0,
             longest_tick: 0.0,
         };
-        let unix_us = 1_765_000_000_000_000 + self.step * 1000;
-        let got = self.gw.ingest(link, &datagram, unix_us, &mut self.fc, &v);
+        let got = gw.ingest(link, &datagram, unix_us, &mut self.fc, &v);
         for m in &got.replies {
             // Every reply must encode.
-            if self.gw.encode(link, m, unix_us).is_empty() {
+            if gw.encode(link, m, unix_us).is_empty() {
                 return Err(format!("reply {} did not encode", m.message_name()));
             }
         }
-        for r in self.gw.take_requests() {
+        for r in gw.take_requests() {
             if let Request::Rotor { index, failed } = r {
                 self.plant.set_rotor_failed(index, failed);
             }
@@ -121,8 +152,8 @@ impl Harness {
         }
         // As the shell does: the controller's events become STATUSTEXTs.
         omni_link::events(&self.fc.take_events());
-        self.gw.broadcast(&self.fc);
-        self.gw.periodic(link, &self.fc, &v);
+        gw.broadcast(&self.fc);
+        gw.periodic(link, &self.fc, &v);
         self.plant.step(&out.speeds);
         self.step += 1;
         let s = self.plant.state();

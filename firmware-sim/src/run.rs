@@ -156,6 +156,10 @@ struct Net {
     params_file: Option<PathBuf>,
     /// The parameter file was corrupt at the last read: it is kept aside before a write.
     params_corrupt: bool,
+    /// When the last storage request was served, s (simulation time).
+    storage_at: f64,
+    /// Inputs come from a recording (live sockets are not read).
+    replaying: bool,
     /// Told to each link's first peer.
     boot_warnings: Vec<String>,
     start: Instant,
@@ -221,7 +225,8 @@ impl Net {
         }
         let v = self.vitals(self.step as f64 * self.dt);
         let got = self.gw.ingest(link, bytes, unix_us, fc, &v);
-        let first = got.authentic && self.links.get(link).is_some_and(|l| l.silent);
+        let first =
+            got.authentic && from.is_some() && self.links.get(link).is_some_and(|l| l.silent);
         if got.authentic {
             if let (Some(l), Some(from)) = (self.links.get_mut(link), from) {
                 l.peer = from;
@@ -252,8 +257,17 @@ impl Net {
         }
     }
 
-    /// MAV_CMD_PREFLIGHT_STORAGE: 0 read the file, 1 write it, 2 defaults.
+    /// MAV_CMD_PREFLIGHT_STORAGE: 0 read the file, 1 write it, 2 defaults;
+    /// at most one a second of simulation time (file I/O runs in the tick).
     fn storage(&mut self, action: u8, fc: &mut FlightController) -> (StorageResult, String) {
+        let t = self.step as f64 * self.dt;
+        if t - self.storage_at < STORAGE_EVERY_S {
+            return (
+                StorageResult::Busy,
+                "parameter storage: one request a second".into(),
+            );
+        }
+        self.storage_at = t;
         let apply = |fc: &mut FlightController, p: &Params| {
             for (spec, value) in p.iter() {
                 // Every value of a Params is valid: set cannot fail here.
@@ -280,6 +294,8 @@ impl Net {
                 }
                 Err(e) => {
                     eprintln!("omni-sitl: {e}; parameters unchanged");
+                    // Never overwrite it silently later either.
+                    self.params_corrupt = true;
                     let why = match &e {
                         ParamError::File { line, message, .. } => format!("line {line}: {message}"),
                         other => other.to_string(),
@@ -288,9 +304,13 @@ impl Net {
                 }
             };
         }
+        if self.replaying {
+            // A replay re-enacts a session; it does not write the user's file.
+            return (StorageResult::Ok, "replay: parameters not written".into());
+        }
         let mut kept = String::new();
         if self.params_corrupt && path.exists() {
-            let aside = path.with_extension("corrupt");
+            let aside = aside_name(&path);
             if let Err(e) = std::fs::rename(&path, &aside) {
                 return (
                     StorageResult::Failed,
@@ -313,10 +333,32 @@ impl Net {
     }
 }
 
+/// Where a corrupt FILE is kept: FILE.corrupt, or FILE.corrupt.N when
+/// that exists already (never overwriting an earlier one).
+fn aside_name(path: &Path) -> PathBuf {
+    let named = |suffix: String| {
+        let mut name = path.as_os_str().to_owned();
+        name.push(suffix);
+        PathBuf::from(name)
+    };
+    let first = named(".corrupt".into());
+    if !first.exists() {
+        return first;
+    }
+    (1..)
+        .map(|n| named(format!(".corrupt.{n}")))
+        .find(|p| !p.exists())
+        .unwrap_or(first)
+}
+
+/// At most one MAV_CMD_PREFLIGHT_STORAGE this often, s of simulation time.
+const STORAGE_EVERY_S: f64 = 1.0;
+
 /// The result of a storage request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum StorageResult {
     Ok,
+    Busy,
     Denied,
     Failed,
 }
@@ -332,6 +374,7 @@ impl From<StorageResult> for mavlink::common::MavResult {
         use mavlink::common::MavResult as M;
         match r {
             StorageResult::Ok => M::MAV_RESULT_ACCEPTED,
+            StorageResult::Busy => M::MAV_RESULT_TEMPORARILY_REJECTED,
             StorageResult::Denied => M::MAV_RESULT_DENIED,
             StorageResult::Failed => M::MAV_RESULT_FAILED,
         }
@@ -360,7 +403,8 @@ impl Shell for Net {
         let mut buf = std::mem::take(&mut self.buf);
         let mut open = std::mem::take(&mut self.open);
         open.clear();
-        open.resize(self.links.len(), true);
+        // A replay takes its input from the recording alone.
+        open.resize(self.links.len(), !self.replaying);
         for _ in 0..DATAGRAMS_PER_TICK {
             if budget.is_some_and(|b| Instant::now() > b) || !open.iter().any(|o| *o) {
                 break;
@@ -532,6 +576,8 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         replay: replay.into_iter().peekable(),
         params_file: cfg.params,
         params_corrupt,
+        storage_at: f64::NEG_INFINITY,
+        replaying: cfg.replay.is_some(),
         boot_warnings,
         start: now,
         tick_start: now,

@@ -781,7 +781,11 @@ pub fn fly(
                 match e.kind {
                     EventKind::Disturbance(d) => disturbance = d,
                     EventKind::RotorFailure(i) => plant.set_rotor_failed(i, true),
-                    EventKind::RotorRepair(i) => plant.set_rotor_failed(i, false),
+                    EventKind::RotorRepair(i) => {
+                        plant.set_rotor_failed(i, false);
+                        // The motor works again: the controller takes it back.
+                        fc.command(Command::RotorRepaired(i));
+                    }
                 }
                 apply(&mut plant, &disturbance);
             }

@@ -578,6 +578,8 @@ impl FlightController {
             }
             _ => {}
         }
+        // A mode the user chose ends a failsafe's pending landing.
+        self.offboard_lost = None;
         if mode != self.mode {
             self.enter(mode);
         }

@@ -170,6 +170,9 @@ struct LinkState {
     refusal_told: f64,
 }
 
+/// Frames handled per datagram; the rest of a packed datagram is dropped.
+pub const FRAMES_PER_DATAGRAM: usize = 8;
+
 /// At most one STATUSTEXT per link this often about dropped frames, s.
 const REFUSAL_TELL_S: f64 = 5.0;
 
@@ -201,6 +204,9 @@ pub struct Gateway {
     requests: Vec<Request>,
     /// Frames dropped for want of a valid signature.
     dropped: u64,
+    /// Frames dropped for other reasons: ours reflected back, or past
+    /// FRAMES_PER_DATAGRAM in one datagram.
+    dropped_frames: u64,
     translation: Option<(Translation, f64)>,
     rotation: Option<(Rotation, f64)>,
     yaw: Option<(f64, f64)>,
@@ -245,6 +251,7 @@ impl Gateway {
             signer: None,
             requests: Vec::new(),
             dropped: 0,
+            dropped_frames: 0,
             translation: None,
             rotation: None,
             yaw: None,
@@ -261,6 +268,12 @@ impl Gateway {
     /// Frames dropped so far because they were unsigned, forged or replayed.
     pub fn dropped(&self) -> u64 {
         self.dropped
+    }
+
+    /// Frames dropped so far for other reasons: our own id (reflected
+    /// back), or beyond [`FRAMES_PER_DATAGRAM`] in one datagram.
+    pub fn dropped_frames(&self) -> u64 {
+        self.dropped_frames
     }
 
     /// What the shell must do, in the order asked.
@@ -307,7 +320,21 @@ impl Gateway {
             return out;
         }
         let mut reader = mavlink::peek_reader::PeekReader::new(datagram);
+        let mut frames = 0;
         while let Ok(raw) = mavlink::read_v2_raw_message::<MavMessage, _>(&mut reader) {
+            frames += 1;
+            if frames > FRAMES_PER_DATAGRAM {
+                // Clients send one frame per datagram; a datagram packed
+                // with thousands must not buy thousands of replies.
+                self.dropped_frames += 1;
+                continue;
+            }
+            if raw.system_id() == SYSTEM_ID && raw.component_id() == COMPONENT_ID {
+                // Our own frames reflected back (signed by us, so they would
+                // verify): never a command, never a sign of a live link.
+                self.dropped_frames += 1;
+                continue;
+            }
             let verdict = self.signer.as_mut().map_or(Verdict::Authentic, |s| {
                 s.verify(&raw, signing::timestamp(unix_us))
             });
@@ -859,18 +886,22 @@ impl Gateway {
                 None => return vec![command_ack(cmd, MavResult::MAV_RESULT_UNSUPPORTED)],
             },
             MAV_CMD_PREFLIGHT_STORAGE => {
-                if p[0] == 0.0 || p[0] == 1.0 || p[0] == 2.0 {
+                if fc.armed() {
+                    // As PX4: not in flight (a reset would change the gains).
+                    CommandResult::Denied("parameter storage refused while armed".into())
+                } else if p[0] == 0.0 || p[0] == 1.0 || p[0] == 2.0 {
                     // The shell owns the file; it answers.
                     self.requests.push(Request::Storage {
                         link,
                         action: p[0] as u8,
                     });
                     return out;
+                } else {
+                    CommandResult::Denied(format!(
+                        "param1 must be 0 (read), 1 (write) or 2 (reset), got {}",
+                        p[0]
+                    ))
                 }
-                CommandResult::Denied(format!(
-                    "param1 must be 0 (read), 1 (write) or 2 (reset), got {}",
-                    p[0]
-                ))
             }
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 out.extend(self.message(AUTOPILOT_VERSION_DATA::ID, fc, v));

@@ -5,7 +5,8 @@
 //! Incoming: a signed frame is authentic when its signature matches and its
 //! timestamp is newer than the last one accepted from the same stream (link
 //! id, system, component); a stream not seen before may not start more than
-//! a minute behind our clock. Everything else is not authentic.
+//! a minute behind the clock given (the wall clock, or a recording's).
+//! Everything else is not authentic.
 
 use std::collections::HashMap;
 
@@ -94,7 +95,8 @@ pub enum Verdict {
 pub struct Signer {
     key: [u8; 32],
     link_id: u8,
-    /// Our clock: the newest of the wall clock and any timestamp accepted or sent.
+    /// Our sending clock: the newest of the wall clock and any timestamp
+    /// accepted or sent, plus one per frame sent.
     now: u64,
     streams: HashMap<(u8, u8, u8), u64>,
 }
@@ -110,10 +112,9 @@ impl Signer {
         }
     }
 
-    /// Judges a received frame at `now` (signing timestamp units); an
-    /// authentic frame advances its stream.
+    /// Judges a received frame at `now` (signing timestamp units: the wall
+    /// clock when it arrived); an authentic frame advances its stream.
     pub fn verify(&mut self, raw: &MAVLinkV2MessageRaw, now: u64) -> Verdict {
-        self.now = self.now.max(now);
         if raw.incompatibility_flags() & IFLAG_SIGNED == 0 {
             return Verdict::Unsigned;
         }
@@ -126,7 +127,10 @@ impl Signer {
         let stream = (raw.signature_link_id(), raw.system_id(), raw.component_id());
         let fresh = match self.streams.get(&stream) {
             Some(&last) => ts > last,
-            None => ts + NEW_STREAM_SLACK >= self.now,
+            // Against the given clock only: what we sent (one tick per
+            // frame) must not push it ahead, nor may a key holder's far
+            // future timestamp lock new streams out.
+            None => ts + NEW_STREAM_SLACK >= now,
         };
         if !fresh {
             return Verdict::Replay;
