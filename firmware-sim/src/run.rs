@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
-use mavlink::common::MavMessage;
+use mavlink::common::{MavMessage, MavResult};
 use omni_control::params::{ParamError, Params, SPECS};
 use omni_control::{Event as FcEvent, FlightController};
 use omni_link::{Gateway, Request, Vitals};
@@ -248,10 +248,11 @@ impl Net {
                     let (result, text) = self.storage(action, fc);
                     let ack = omni_link::command_ack(
                         mavlink::common::MavCmd::MAV_CMD_PREFLIGHT_STORAGE,
-                        result.into(),
+                        result,
                     );
                     self.send(link, &ack, from);
-                    self.send(link, &omni_link::statustext(!result.is_ok(), &text), from);
+                    let failed = result != MavResult::MAV_RESULT_ACCEPTED;
+                    self.send(link, &omni_link::statustext(failed, &text), from);
                 }
             }
         }
@@ -259,11 +260,11 @@ impl Net {
 
     /// MAV_CMD_PREFLIGHT_STORAGE: 0 read the file, 1 write it, 2 defaults;
     /// at most one a second of simulation time (file I/O runs in the tick).
-    fn storage(&mut self, action: u8, fc: &mut FlightController) -> (StorageResult, String) {
+    fn storage(&mut self, action: u8, fc: &mut FlightController) -> (MavResult, String) {
         let t = self.step as f64 * self.dt;
         if t - self.storage_at < STORAGE_EVERY_S {
             return (
-                StorageResult::Busy,
+                MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
                 "parameter storage: one request a second".into(),
             );
         }
@@ -276,11 +277,14 @@ impl Net {
         };
         if action == 2 {
             apply(fc, &Params::default());
-            return (StorageResult::Ok, "parameters reset to defaults".into());
+            return (
+                MavResult::MAV_RESULT_ACCEPTED,
+                "parameters reset to defaults".into(),
+            );
         }
         let Some(path) = self.params_file.clone() else {
             return (
-                StorageResult::Denied,
+                MavResult::MAV_RESULT_DENIED,
                 "no parameter file: start with --params FILE".into(),
             );
         };
@@ -290,7 +294,10 @@ impl Net {
                 Ok(n) => {
                     apply(fc, &p);
                     self.params_corrupt = false;
-                    (StorageResult::Ok, format!("{n} parameters read"))
+                    (
+                        MavResult::MAV_RESULT_ACCEPTED,
+                        format!("{n} parameters read"),
+                    )
                 }
                 Err(e) => {
                     eprintln!("omni-sitl: {e}; parameters unchanged");
@@ -300,20 +307,23 @@ impl Net {
                         ParamError::File { line, message, .. } => format!("line {line}: {message}"),
                         other => other.to_string(),
                     };
-                    (StorageResult::Failed, format!("read failed, {why}"))
+                    (MavResult::MAV_RESULT_FAILED, format!("read failed, {why}"))
                 }
             };
         }
         if self.replaying {
             // A replay re-enacts a session; it does not write the user's file.
-            return (StorageResult::Ok, "replay: parameters not written".into());
+            return (
+                MavResult::MAV_RESULT_ACCEPTED,
+                "replay: parameters not written".into(),
+            );
         }
         let mut kept = String::new();
         if self.params_corrupt && path.exists() {
             let aside = aside_name(&path);
             if let Err(e) = std::fs::rename(&path, &aside) {
                 return (
-                    StorageResult::Failed,
+                    MavResult::MAV_RESULT_FAILED,
                     format!("cannot keep the corrupt file aside: {e}"),
                 );
             }
@@ -324,11 +334,11 @@ impl Net {
                 self.params_corrupt = false;
                 eprintln!("omni-sitl: parameters written to {}{kept}", path.display());
                 (
-                    StorageResult::Ok,
+                    MavResult::MAV_RESULT_ACCEPTED,
                     format!("{} parameters written{kept}", SPECS.len()),
                 )
             }
-            Err(e) => (StorageResult::Failed, format!("write failed: {e}")),
+            Err(e) => (MavResult::MAV_RESULT_FAILED, format!("write failed: {e}")),
         }
     }
 }
@@ -354,33 +364,6 @@ fn aside_name(path: &Path) -> PathBuf {
 /// At most one MAV_CMD_PREFLIGHT_STORAGE this often, s of simulation time.
 const STORAGE_EVERY_S: f64 = 1.0;
 
-/// The result of a storage request.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum StorageResult {
-    Ok,
-    Busy,
-    Denied,
-    Failed,
-}
-
-impl StorageResult {
-    fn is_ok(self) -> bool {
-        self == StorageResult::Ok
-    }
-}
-
-impl From<StorageResult> for mavlink::common::MavResult {
-    fn from(r: StorageResult) -> Self {
-        use mavlink::common::MavResult as M;
-        match r {
-            StorageResult::Ok => M::MAV_RESULT_ACCEPTED,
-            StorageResult::Busy => M::MAV_RESULT_TEMPORARILY_REJECTED,
-            StorageResult::Denied => M::MAV_RESULT_DENIED,
-            StorageResult::Failed => M::MAV_RESULT_FAILED,
-        }
-    }
-}
-
 impl Shell for Net {
     fn before(&mut self, step: u64, fc: &mut FlightController, plant: &mut Plant) -> bool {
         self.step = step;
@@ -388,7 +371,6 @@ impl Shell for Net {
             return false;
         }
         self.tick_start = Instant::now();
-
         while let Some(i) = self.replay.next_if(|i| i.step <= step) {
             self.input(usize::from(i.link), &i.bytes, i.unix_us, None, fc, plant);
         }
