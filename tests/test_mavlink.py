@@ -466,3 +466,28 @@ def test_demo_flight_script_flies_and_writes_its_track(tmp_path):
     run = subprocess.run([sys.executable, script, "--connect", f"udpin:127.0.0.1:{free_port()}", "--timeout", "1"],
                          capture_output=True, text=True, timeout=30)
     assert run.returncode != 0 and "no heartbeat" in run.stderr
+
+
+def test_reposition_flies_there_in_auto_loiter(sitl):
+    """MAV_CMD_DO_REPOSITION (COMMAND_INT, as QGroundControl's "go to"):
+    the vehicle flies to the point and holds it in AUTO.LOITER, as PX4."""
+    assert sitl.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
+    assert sitl.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), 0, 0, float("nan"))[0] \
+        == MAV.MAV_RESULT_ACCEPTED
+    sitl.wait_until(lambda m: m.get_type() == "HEARTBEAT" and sitl.m.flightmode == "LOITER",
+                    what="AUTO.LOITER after takeoff")
+    home = sitl.state("HOME_POSITION")
+    north, east = 3.0, -2.0
+    lat = home.latitude + round(math.degrees(north / 6378137.0) * 1e7)
+    lon = home.longitude + round(math.degrees(east / (6378137.0 * math.cos(math.radians(home.latitude * 1e-7)))) * 1e7)
+    alt = home.altitude / 1000.0 + 3.0
+    sitl.m.mav.command_int_send(1, 1, MAV.MAV_FRAME_GLOBAL, MAV.MAV_CMD_DO_REPOSITION, 0, 0,
+                                -1, 0, 0, float("nan"), lat, lon, alt)
+    ack = sitl.recv("COMMAND_ACK", cond=lambda m: m.command == MAV.MAV_CMD_DO_REPOSITION)
+    assert ack.result == MAV.MAV_RESULT_ACCEPTED
+    pos = sitl.wait_until(lambda m: m.get_type() == "LOCAL_POSITION_NED"
+                          and math.dist((m.x, m.y, m.z), (north, east, -3.25)) < 0.05,
+                          what="at the reposition point", timeout=30)
+    sitl.m.wait_heartbeat(timeout=3)
+    assert sitl.m.flightmode == "LOITER", sitl.m.flightmode
+    assert math.dist((pos.x, pos.y), (north, east)) < 0.05

@@ -476,7 +476,9 @@ impl FlightController {
                 if !self.armed || self.landed == LandedState::OnGround {
                     return TemporarilyRejected("not flying".into());
                 }
-                self.mode = Mode::Hold;
+                // As PX4: DO_REPOSITION flies there in AUTO.LOITER (Hold).
+                self.mode = Mode::Loiter;
+                self.offboard_lost = None;
                 self.translation = Translation::hold_at(position);
                 Accepted
             }
