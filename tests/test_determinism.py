@@ -139,6 +139,32 @@ def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
         assert len(other) == len(lines), speed
         for k, (a, b) in enumerate(zip(lines, other)):
             assert a == b, f"replay at --speed {speed} differs at row {k}:\n{a}\n{b}"
+    # A replay reads no live socket: a client that talks to it meanwhile
+    # (force disarm, land, mode changes) changes nothing.
+    port = free_port()
+    out = tmp_path / "replay-disturbed.csv"
+    proc = subprocess.Popen(
+        [str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+         "--speed", "2", "--duration", duration, "--replay", str(rec), "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
+                                   source_component=190, dialect="common")
+    sent = 0
+    try:
+        assert m.wait_heartbeat(timeout=5) is not None
+        while proc.poll() is None:
+            m.mav.command_long_send(1, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196, 0, 0, 0, 0, 0)
+            m.mav.command_long_send(1, 1, MAV.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
+            sent += 2
+            time.sleep(0.01)
+        _, err = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        m.close()
+    assert proc.returncode == 0, err
+    assert sent > 100
+    assert rows(out) == lines, "a live client changed a replay"
 
 
 def test_a_cut_recording_is_refused_with_its_place(tmp_path):
