@@ -85,12 +85,15 @@ def test_a_scenario_flies_bit_identically_in_sim_and_at_speed_1_and_10(tmp_path)
         assert filecmp.cmp(sim, path, shallow=False)
 
 
-def fly_live(port, seconds=6.0):
-    """A short pymavlink session against a SITL at --speed 1 on `port`."""
+def fly_live(port, seconds=6.0, key=None):
+    """A short pymavlink session against a SITL at --speed 1 on `port`
+    (signed with `key` if given)."""
     m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
                                    source_component=190, dialect="common")
     try:
         assert m.wait_heartbeat(timeout=5) is not None
+        if key is not None:
+            m.setup_signing(key, sign_outgoing=True, link_id=1)
         m.mav.param_set_send(1, 1, b"MIS_TAKEOFF_ALT", 1.5, MAV.MAV_PARAM_TYPE_REAL32)
         m.mav.command_long_send(1, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
         m.mav.command_long_send(1, 1, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, float("nan"), 0, 0,
@@ -165,6 +168,45 @@ def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
     assert proc.returncode == 0, err
     assert sent > 100
     assert rows(out) == lines, "a live client changed a replay"
+
+
+def test_a_signed_session_replays_bit_identically(tmp_path):
+    """Replayed frames are verified against the clock they were recorded
+    at, so a signed session replays as it flew (and so would one recorded
+    long ago: see crates/omni-link/tests/ingest.rs)."""
+    key = bytes(range(32))
+    key_file = tmp_path / "key.hex"
+    key_file.write_text(key.hex())
+    port = free_port()
+    rec, live = tmp_path / "signed.rec", tmp_path / "signed.csv"
+    proc = subprocess.Popen(
+        [str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+         "--speed", "1", "--duration", "7", "--signing-key", str(key_file), "--record", str(rec),
+         "--out", str(live)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        fly_live(port, key=key)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    lines = rows(live)
+    final = [float(x) for x in lines[-1].split(",")]
+    assert final[3] < -1.2 and final[1] > 0.3, "the signed client flew: " + lines[-1]
+    out = tmp_path / "signed-replay.csv"
+    sitl_run("--replay", rec, "--speed", "inf", "--duration", "7", "--signing-key", key_file,
+             "--out", out)
+    assert rows(out) == lines
+    # With another key every command of the recording is dropped: the
+    # vehicle stays on the ground.
+    other = tmp_path / "other.hex"
+    other.write_text(bytes(32).hex())
+    out2 = tmp_path / "wrong-key.csv"
+    sitl_run("--replay", rec, "--speed", "inf", "--duration", "7", "--signing-key", other,
+             "--out", out2)
+    last = [float(x) for x in rows(out2)[-1].split(",")]
+    assert abs(last[3] + 0.25) < 1e-6, "with the wrong key nothing flew: " + rows(out2)[-1]
 
 
 def test_a_cut_recording_is_refused_with_its_place(tmp_path):

@@ -261,6 +261,13 @@ impl Net {
     /// MAV_CMD_PREFLIGHT_STORAGE: 0 read the file, 1 write it, 2 defaults;
     /// at most one a second of simulation time (file I/O runs in the tick).
     fn storage(&mut self, action: u8, fc: &mut FlightController) -> (MavResult, String) {
+        if fc.armed() {
+            // Checked again: an ARM later in the same datagram came first.
+            return (
+                MavResult::MAV_RESULT_DENIED,
+                "parameter storage refused while armed".into(),
+            );
+        }
         let t = self.step as f64 * self.dt;
         if t - self.storage_at < STORAGE_EVERY_S {
             return (
@@ -387,18 +394,22 @@ impl Shell for Net {
         open.clear();
         // A replay takes its input from the recording alone.
         open.resize(self.links.len(), !self.replaying);
-        for _ in 0..DATAGRAMS_PER_TICK {
-            if budget.is_some_and(|b| Instant::now() > b) || !open.iter().any(|o| *o) {
+        for round in 0..DATAGRAMS_PER_TICK {
+            // At least one round, however short the slot (a very high --speed).
+            let spent = round > 0 && budget.is_some_and(|b| Instant::now() > b);
+            if spent || !open.iter().any(|o| *o) {
                 break;
             }
             for (k, is_open) in open.iter_mut().enumerate() {
                 if !*is_open {
                     continue;
                 }
-                // Until WouldBlock (or any error: a bad datagram is dropped).
+                // Until WouldBlock; another error (say an ICMP report of an
+                // absent peer) skips this datagram, not the link's input.
                 match self.links[k].socket.recv_from(&mut buf) {
                     Ok((n, from)) => self.input(k, &buf[..n], unix_us(), Some(from), fc, plant),
-                    Err(_) => *is_open = false,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => *is_open = false,
+                    Err(_) => {}
                 }
             }
         }
@@ -598,13 +609,14 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let t = net.timing;
     if net.speed.is_finite() {
         eprintln!(
-            "omni-sitl: {} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} frames dropped (signing)",
+            "omni-sitl: {} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); frames dropped: {} for signing, {} other",
             net.ticks,
             t.overruns,
             t.longest * 1e3,
             t.late,
             t.worst * 1e3,
-            net.gw.dropped()
+            net.gw.dropped(),
+            net.gw.dropped_frames()
         );
     }
     Ok(())

@@ -476,9 +476,10 @@ impl FlightController {
                 if !self.armed || self.landed == LandedState::OnGround {
                     return TemporarilyRejected("not flying".into());
                 }
-                // As PX4: DO_REPOSITION flies there in AUTO.LOITER (Hold).
-                self.mode = Mode::Loiter;
+                // As PX4: DO_REPOSITION flies there in AUTO.LOITER (Hold),
+                // holding the attitude it has (no rates carried over).
                 self.offboard_lost = None;
+                self.enter(Mode::Loiter);
                 self.translation = Translation::hold_at(position);
                 Accepted
             }
@@ -540,6 +541,8 @@ impl FlightController {
     fn arm(&mut self) {
         let e = *self.estimate();
         self.armed = true;
+        // A new flight: no failsafe of the last one carries over.
+        self.offboard_lost = None;
         self.home = e.position;
         self.pos_ref = PositionRef::at(e.position);
         self.att_ref = AttitudeRef::at(e.attitude);

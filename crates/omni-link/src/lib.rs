@@ -204,8 +204,8 @@ pub struct Gateway {
     requests: Vec<Request>,
     /// Frames dropped for want of a valid signature.
     dropped: u64,
-    /// Frames dropped for other reasons: ours reflected back, or past
-    /// FRAMES_PER_DATAGRAM in one datagram.
+    /// Frames dropped for other reasons: ours reflected back (each), and
+    /// the rest of a datagram past FRAMES_PER_DATAGRAM (once per datagram).
     dropped_frames: u64,
     translation: Option<(Translation, f64)>,
     rotation: Option<(Rotation, f64)>,
@@ -270,8 +270,9 @@ impl Gateway {
         self.dropped
     }
 
-    /// Frames dropped so far for other reasons: our own id (reflected
-    /// back), or beyond [`FRAMES_PER_DATAGRAM`] in one datagram.
+    /// Frames dropped so far for other reasons: each with our own id
+    /// (reflected back), and once per datagram the rest beyond
+    /// [`FRAMES_PER_DATAGRAM`].
     pub fn dropped_frames(&self) -> u64 {
         self.dropped_frames
     }
@@ -325,9 +326,10 @@ impl Gateway {
             frames += 1;
             if frames > FRAMES_PER_DATAGRAM {
                 // Clients send one frame per datagram; a datagram packed
-                // with thousands must not buy thousands of replies.
+                // with thousands must not buy thousands of replies (nor
+                // their parsing): the rest is dropped, counted once.
                 self.dropped_frames += 1;
-                continue;
+                break;
             }
             if raw.system_id() == SYSTEM_ID && raw.component_id() == COMPONENT_ID {
                 // Our own frames reflected back (signed by us, so they would

@@ -87,7 +87,7 @@ fn a_datagram_packed_with_frames_buys_a_bounded_number_of_replies() {
     let packed: Vec<u8> = std::iter::repeat_n(one, 1000).flatten().collect();
     let got = gw.ingest(0, &packed, NOW_US, &mut fc, &vitals());
     assert_eq!(got.replies.len(), FRAMES_PER_DATAGRAM);
-    assert_eq!(gw.dropped_frames(), 1000 - FRAMES_PER_DATAGRAM as u64);
+    assert_eq!(gw.dropped_frames(), 1, "the rest of the datagram, once");
 }
 
 #[test]
@@ -112,10 +112,13 @@ fn a_new_stream_is_judged_by_the_wall_clock_not_by_what_we_saw_or_sent() {
     let ahead = signed_at(1, NOW_US + 600_000_000);
     assert!(gw.ingest(0, &ahead, NOW_US, &mut fc, &vitals()).authentic);
     // ... and does not lock out a client on the wall clock, nor do the
-    // frames we send (each moves our signing clock on by 10 us).
+    // frames we send (each moves our signing clock on by 10 us), nor does
+    // sending on a live clock an hour later, as a replay of an old
+    // recording does: what is verified is judged by the recorded clock.
     for _ in 0..10_000 {
         gw.encode(0, &ping(), NOW_US);
     }
+    gw.encode(0, &ping(), NOW_US + 3_600_000_000);
     let now = signed_at(2, NOW_US);
     assert!(gw.ingest(0, &now, NOW_US, &mut fc, &vitals()).authentic);
     // A new stream 90 s behind the wall clock is a replay.
