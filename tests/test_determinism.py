@@ -115,16 +115,17 @@ def fly_live(port, seconds=6.0, key=None):
         m.close()
 
 
-def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
+def record_live(rec, live, *extra, key=None):
+    """A live session (`fly_live`) at --speed 1 for 7 s, recorded to `rec`,
+    its trajectory in `live`; returns the CSV lines, checked that it flew."""
     port = free_port()
-    rec, live = tmp_path / "inputs.rec", tmp_path / "live.csv"
-    duration = "7"
     proc = subprocess.Popen(
         [str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
-         "--speed", "1", "--duration", duration, "--record", str(rec), "--out", str(live)],
+         "--speed", "1", "--duration", "7", "--record", str(rec), "--out", str(live),
+         *map(str, extra)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
-        fly_live(port)
+        fly_live(port, key=key)
         _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
@@ -133,7 +134,14 @@ def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
     lines = rows(live)
     # It flew: climbed to 1.5 m above the 0.25 m resting height and moved north.
     final = [float(x) for x in lines[-1].split(",")]
-    assert final[3] < -1.2 and final[1] > 0.3, final
+    assert final[3] < -1.2 and final[1] > 0.3, lines[-1]
+    return lines
+
+
+def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
+    rec, live = tmp_path / "inputs.rec", tmp_path / "live.csv"
+    duration = "7"
+    lines = record_live(rec, live)
     assert rec.stat().st_size > 1000, "the session's datagrams were recorded"
     for speed in ("10", "inf"):
         out = tmp_path / f"replay-{speed}.csv"
@@ -177,23 +185,8 @@ def test_a_signed_session_replays_bit_identically(tmp_path):
     key = bytes(range(32))
     key_file = tmp_path / "key.hex"
     key_file.write_text(key.hex())
-    port = free_port()
     rec, live = tmp_path / "signed.rec", tmp_path / "signed.csv"
-    proc = subprocess.Popen(
-        [str(sitl_binary()), "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
-         "--speed", "1", "--duration", "7", "--signing-key", str(key_file), "--record", str(rec),
-         "--out", str(live)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
-    try:
-        fly_live(port, key=key)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
-    lines = rows(live)
-    final = [float(x) for x in lines[-1].split(",")]
-    assert final[3] < -1.2 and final[1] > 0.3, "the signed client flew: " + lines[-1]
+    lines = record_live(rec, live, "--signing-key", key_file, key=key)
     out = tmp_path / "signed-replay.csv"
     sitl_run("--replay", rec, "--speed", "inf", "--duration", "7", "--signing-key", key_file,
              "--out", out)

@@ -117,18 +117,8 @@ impl Harness {
         let link = usize::from(head >> 1 & 1);
         let t = self.step as f64 * self.plant.config().dt;
         let v = Vitals {
-            t,
-            gyro: Default::default(),
-            accel: Default::default(),
             esc: self.plant.state().rotor_speeds,
-            voltage: 16.0,
-            current: 0.0,
-            consumed_mah: 0.0,
-            remaining: 1.0,
-            load: 0.0,
-            overruns: 0,
-            late_ticks: 0,
-            longest_tick: 0.0,
+            ..Vitals::resting(t)
         };
         let got = gw.ingest(link, &datagram, unix_us, &mut self.fc, &v);
         for m in &got.replies {

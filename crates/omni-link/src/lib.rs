@@ -58,6 +58,27 @@ pub struct Vitals {
     pub longest_tick: f64,
 }
 
+impl Vitals {
+    /// A vehicle at rest at time `t`, s: no motion, rotors still, a full
+    /// battery (16 V), an idle loop.
+    pub fn resting(t: f64) -> Vitals {
+        Vitals {
+            t,
+            gyro: Vector3::zeros(),
+            accel: Vector3::zeros(),
+            esc: RotorVector::zeros(),
+            voltage: 16.0,
+            current: 0.0,
+            consumed_mah: 0.0,
+            remaining: 1.0,
+            load: 0.0,
+            overruns: 0,
+            late_ticks: 0,
+            longest_tick: 0.0,
+        }
+    }
+}
+
 /// What the shell must do for a command the gateway accepted or passed on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Request {

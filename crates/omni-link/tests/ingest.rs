@@ -14,20 +14,7 @@ use omni_model::Vehicle;
 const NOW_US: u64 = 1_765_000_000_000_000;
 
 fn vitals() -> Vitals {
-    Vitals {
-        t: 1.0,
-        gyro: Default::default(),
-        accel: Default::default(),
-        esc: Default::default(),
-        voltage: 16.0,
-        current: 0.0,
-        consumed_mah: 0.0,
-        remaining: 1.0,
-        load: 0.0,
-        overruns: 0,
-        late_ticks: 0,
-        longest_tick: 0.0,
-    }
+    Vitals::resting(1.0)
 }
 
 fn ping() -> MavMessage {
