@@ -1,7 +1,8 @@
 //! omni-plant: the octorotor's physics, pure and deterministic.
 //!
 //! Rigid body in 6 DoF (world NED, body FRD), integrated by classic RK4 at a
-//! fixed step; first-order motors with speed limits behind bidirectional
+//! fixed step; first-order motors (integrated exactly: their target is held
+//! over the step) with speed limits behind bidirectional
 //! drives ([`omni_model::esc`]: a band around zero they cannot hold, a
 //! delay to reverse); thrust and drag torque
 //! from the actual rotor speeds (Eq. 6-8); the rotors' angular momentum
@@ -58,67 +59,37 @@ impl<const N: usize> State<N> {
         self.attitude * self.velocity
     }
 
-    fn pack(&self) -> Packed<N> {
-        let mut body = SVector::<f64, 13>::zeros();
-        body.fixed_rows_mut::<3>(0).copy_from(&self.position);
-        body.fixed_rows_mut::<4>(3).copy_from(&self.attitude.coords);
-        body.fixed_rows_mut::<3>(7).copy_from(&self.velocity);
-        body.fixed_rows_mut::<3>(10).copy_from(&self.rates);
-        Packed {
-            body,
-            rotors: self.rotor_speeds,
-        }
+    fn pack(&self) -> Packed {
+        let mut x = Packed::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&self.position);
+        x.fixed_rows_mut::<4>(3).copy_from(&self.attitude.coords);
+        x.fixed_rows_mut::<3>(7).copy_from(&self.velocity);
+        x.fixed_rows_mut::<3>(10).copy_from(&self.rates);
+        x
     }
 
-    fn unpack(x: &Packed<N>) -> State<N> {
-        let b = &x.body;
-        let q = Quaternion::from(b.fixed_rows::<4>(3).into_owned());
+    fn unpack(x: &Packed, rotor_speeds: &RotorVector<N>) -> State<N> {
+        let q = Quaternion::from(x.fixed_rows::<4>(3).into_owned());
         State {
-            position: b.fixed_rows::<3>(0).into_owned(),
+            position: x.fixed_rows::<3>(0).into_owned(),
             attitude: UnitQuaternion::from_quaternion(q),
-            velocity: b.fixed_rows::<3>(7).into_owned(),
-            rates: b.fixed_rows::<3>(10).into_owned(),
-            rotor_speeds: x.rotors,
+            velocity: x.fixed_rows::<3>(7).into_owned(),
+            rates: x.fixed_rows::<3>(10).into_owned(),
+            rotor_speeds: *rotor_speeds,
         }
     }
-}
 
-/// The state as vectors for RK4: the body p(3), q(4: i, j, k, w), v(3),
-/// w(3), and the rotor speeds n(N); added and scaled element by element.
-#[derive(Debug, Clone, Copy)]
-struct Packed<const N: usize> {
-    body: SVector<f64, 13>,
-    rotors: RotorVector<N>,
-}
-
-impl<const N: usize> std::ops::Add for Packed<N> {
-    type Output = Packed<N>;
-    fn add(self, o: Packed<N>) -> Packed<N> {
-        Packed {
-            body: self.body + o.body,
-            rotors: self.rotors + o.rotors,
-        }
-    }
-}
-
-impl<const N: usize> std::ops::Mul<f64> for Packed<N> {
-    type Output = Packed<N>;
-    fn mul(self, k: f64) -> Packed<N> {
-        Packed {
-            body: self.body * k,
-            rotors: self.rotors * k,
-        }
-    }
-}
-
-impl<const N: usize> Packed<N> {
     fn is_finite(&self) -> bool {
-        self.body
+        self.pack()
             .iter()
-            .chain(self.rotors.iter())
+            .chain(self.rotor_speeds.iter())
             .all(|v| v.is_finite())
     }
 }
+
+/// The rigid body's state as a vector for RK4: p(3), q(4: i, j, k, w),
+/// v(3), w(3). The rotor speeds are integrated in closed form beside it.
+type Packed = SVector<f64, 13>;
 
 /// Integration and environment settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -184,6 +155,9 @@ pub struct Plant<const N: usize = 8> {
     aero: Aero<N>,
     /// The motor drives.
     esc: Esc<N>,
+    /// The motors' step response over half a step and a step:
+    /// (e^(-dt/2tau), e^(-dt/tau)).
+    lag: (f64, f64),
 }
 
 /// Thrust, drag torque and momentum of all rotors as a few 3xN products:
@@ -304,7 +278,7 @@ impl<const N: usize> Plant<N> {
         if !(config.dt > 0.0 && config.dt.is_finite()) {
             return Err(PlantError::BadStep(config.dt));
         }
-        if !initial.pack().is_finite() {
+        if !initial.is_finite() {
             return Err(PlantError::NonFiniteState);
         }
         let floor = -vehicle.spec().contact_height;
@@ -318,8 +292,11 @@ impl<const N: usize> Plant<N> {
             && initial.rates.norm() < 1e-9;
         let aero = Aero::new(&vehicle);
         let esc = Esc::new(&vehicle.spec().esc, &vehicle.max_speeds());
+        let tau = vehicle.spec().motor_time_constant;
+        let lag = ((-config.dt / (2.0 * tau)).exp(), (-config.dt / tau).exp());
         Ok(Plant {
             esc,
+            lag,
             vehicle,
             config,
             state: initial,
@@ -451,13 +428,25 @@ impl<const N: usize> Plant<N> {
             .esc
             .drive(&cmd, &self.state.rotor_speeds, self.config.dt);
         let h = self.config.dt;
+        // The motors are linear first order under the held target: their
+        // speeds at the stages' times in closed form; the rotors' terms at
+        // the step's start, middle (stages 2 and 3) and end.
+        let n0 = self.state.rotor_speeds;
+        let (half, full) = self.lag;
+        let n_half = cmd + (n0 - cmd) * half;
+        let n1 = cmd + (n0 - cmd) * full;
+        let (r0, r_half, r1) = (
+            self.rotor_terms(&n0, &cmd),
+            self.rotor_terms(&n_half, &cmd),
+            self.rotor_terms(&n1, &cmd),
+        );
         let x0 = self.state.pack();
-        let k1 = self.derivative(&x0, &cmd);
-        let k2 = self.derivative(&(x0 + k1 * (h / 2.0)), &cmd);
-        let k3 = self.derivative(&(x0 + k2 * (h / 2.0)), &cmd);
-        let k4 = self.derivative(&(x0 + k3 * h), &cmd);
+        let k1 = self.derivative(&x0, &r0);
+        let k2 = self.derivative(&(x0 + k1 * (h / 2.0)), &r_half);
+        let k3 = self.derivative(&(x0 + k2 * (h / 2.0)), &r_half);
+        let k4 = self.derivative(&(x0 + k3 * h), &r1);
         let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-        let mut next = State::unpack(&x1);
+        let mut next = State::unpack(&x1, &n1);
         if self.config.ground {
             self.contact(&mut next);
         }
@@ -502,45 +491,60 @@ impl<const N: usize> Plant<N> {
         self.aero.momentum * speeds
     }
 
-    /// Time derivative of the packed state under constant speed commands.
-    fn derivative(&self, x: &Packed<N>, cmd: &RotorVector<N>) -> Packed<N> {
-        let b = &x.body;
-        let q_raw = Quaternion::from(b.fixed_rows::<4>(3).into_owned());
-        let q = UnitQuaternion::from_quaternion(q_raw);
-        let v: Vector3<f64> = b.fixed_rows::<3>(7).into_owned();
-        let w: Vector3<f64> = b.fixed_rows::<3>(10).into_owned();
-        let n = &x.rotors;
+    /// The rotors' force and torque (thrust, its moment, drag torque),
+    /// momentum and its rate at speeds `n` (rad/s) driven towards `target`.
+    fn rotor_terms(&self, n: &RotorVector<N>, target: &RotorVector<N>) -> RotorTerms {
+        let (force, torque) = self.rotor_forces(n);
+        let n_dot = (target - n) / self.vehicle.spec().motor_time_constant;
+        RotorTerms {
+            force,
+            torque,
+            momentum: self.rotor_momentum(n),
+            momentum_rate: self.rotor_momentum(&n_dot),
+        }
+    }
 
-        let tau = self.vehicle.spec().motor_time_constant;
-        let n_dot = (cmd - n) / tau;
+    /// Time derivative of the packed body state under the rotors' terms.
+    fn derivative(&self, x: &Packed, r: &RotorTerms) -> Packed {
+        let q_raw = Quaternion::from(x.fixed_rows::<4>(3).into_owned());
+        let q = UnitQuaternion::from_quaternion(q_raw);
+        let v: Vector3<f64> = x.fixed_rows::<3>(7).into_owned();
+        let w: Vector3<f64> = x.fixed_rows::<3>(10).into_owned();
 
         let m = self.vehicle.mass();
         let j = self.vehicle.inertia();
-        let (f_rotor, t_rotor) = self.rotor_forces(n);
         let ext = &self.external;
         let gravity = Vector3::new(0.0, 0.0, m * self.config.gravity);
         let force =
-            f_rotor + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
-        let torque = t_rotor + ext.torque_body + q.inverse_transform_vector(&ext.torque_world);
+            r.force + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
+        let torque = r.torque + ext.torque_body + q.inverse_transform_vector(&ext.torque_world);
 
-        let h_rotor = self.rotor_momentum(n);
-        let h_rotor_dot = self.rotor_momentum(&n_dot);
-        let w_dot =
-            self.vehicle.inertia_inv() * (torque - w.cross(&(j * w + h_rotor)) - h_rotor_dot);
+        let w_dot = self.vehicle.inertia_inv()
+            * (torque - w.cross(&(j * w + r.momentum)) - r.momentum_rate);
         let v_dot = force / m - w.cross(&v);
         let p_dot = q * v;
         let q_dot = q_raw * Quaternion::from_imag(w) * 0.5;
 
-        let mut body = SVector::<f64, 13>::zeros();
-        body.fixed_rows_mut::<3>(0).copy_from(&p_dot);
-        body.fixed_rows_mut::<4>(3).copy_from(&q_dot.coords);
-        body.fixed_rows_mut::<3>(7).copy_from(&v_dot);
-        body.fixed_rows_mut::<3>(10).copy_from(&w_dot);
-        Packed {
-            body,
-            rotors: n_dot,
-        }
+        let mut d = Packed::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&p_dot);
+        d.fixed_rows_mut::<4>(3).copy_from(&q_dot.coords);
+        d.fixed_rows_mut::<3>(7).copy_from(&v_dot);
+        d.fixed_rows_mut::<3>(10).copy_from(&w_dot);
+        d
     }
+}
+
+/// What the rotors do to the body at one instant, body FRD.
+#[derive(Debug, Clone, Copy)]
+struct RotorTerms {
+    /// Thrust force, N.
+    force: Vector3<f64>,
+    /// Thrust moment and drag torque, N m.
+    torque: Vector3<f64>,
+    /// Angular momentum relative to the body, N m s.
+    momentum: Vector3<f64>,
+    /// Its rate (the reaction torque of accelerating rotors), N m.
+    momentum_rate: Vector3<f64>,
 }
 
 #[cfg(test)]

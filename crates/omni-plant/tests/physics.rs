@@ -210,10 +210,13 @@ fn pseudo_inverse_hover_thrusts_hold_the_default_vehicle_still() {
 
 #[test]
 fn motor_speed_follows_a_first_order_lag_and_its_limit() {
+    // Integrated exactly (the drive's target is held over the step): the
+    // closed form to rounding, where RK4 of the lag (dt/tau = 0.05) would
+    // be 5e-8 off after tau.
     let v = Vehicle::paper_default();
     let tau = v.spec().motor_time_constant;
     let max = v.rotors()[0].propeller.max_speed();
-    let mut plant = Plant::new(v, free_space(0.0005), State::at_rest(Vector3::zeros())).unwrap();
+    let mut plant = Plant::new(v, free_space(0.001), State::at_rest(Vector3::zeros())).unwrap();
     let cmd = RotorVector::from_fn(|i, _| {
         if i == 0 {
             2000.0
@@ -226,9 +229,9 @@ fn motor_speed_follows_a_first_order_lag_and_its_limit() {
     run(&mut plant, tau, &cmd);
     let n = plant.state().rotor_speeds;
     let lag = 1.0 - (-1.0_f64).exp();
-    assert!((n[0] - 2000.0 * lag).abs() < 1e-6 * 2000.0, "{}", n[0]);
+    assert!((n[0] - 2000.0 * lag).abs() < 1e-12 * 2000.0, "{}", n[0]);
     assert!(
-        (n[1] + max * lag).abs() < 1e-6 * max,
+        (n[1] + max * lag).abs() < 1e-12 * max,
         "clipped to the limit: {}",
         n[1]
     );
