@@ -289,8 +289,23 @@ class Link:
         ack. What is read besides the ack is set aside for the next reader.
         `send`, `rate`: a stream kept up meanwhile (see pump)."""
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
-        start, kept, ack = len(self.texts), [], None
+        start = len(self.texts)
         self.mav.command_long_send(self.target_system, self.target_component, cmd, 0, *p)
+        return self._answer(cmd, start, send, rate, timeout)
+
+    def command_int(self, cmd, frame, params=(0, 0, 0, 0), x=0, y=0, z=0.0, timeout=None):
+        """Sends COMMAND_INT (x, y as sent: 1e-7 degree integers in the
+        global frames); returns (MAV_RESULT, STATUSTEXTs with it), as
+        command_long."""
+        p = [float(v) for v in params] + [0.0] * (4 - len(params))
+        start = len(self.texts)
+        self.mav.command_int_send(self.target_system, self.target_component, frame, cmd, 0, 0, *p,
+                                  int(x), int(y), float(z))
+        return self._answer(cmd, start, None, 50.0, timeout)
+
+    def _answer(self, cmd, start, send, rate, timeout):
+        """The COMMAND_ACK of `cmd` and the texts since texts[start]."""
+        kept, ack = [], None
         try:
             ack = self.pump(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, send=send, rate=rate,
                             timeout=timeout, what=f"COMMAND_ACK for {enum_name('MAV_CMD', cmd)}", fresh=True,

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use crate::commander::Commander;
 use crate::controller::FlightController;
-use crate::params::{COM_ARM_MAX_VEL, COM_OF_LOSS_T, MIS_TAKEOFF_ALT};
+use crate::params::{limits, COM_ARM_MAX_VEL, COM_OF_LOSS_T, MIS_TAKEOFF_ALT};
 use crate::reference::{AttitudeRef, PositionRef};
 use crate::setpoint::{Setpoint, Translation};
 use crate::topics::{Command, CommandResult, Mode, Targets};
@@ -177,6 +177,13 @@ impl<const N: usize> FlightController<N> {
     fn reposition(&mut self, position: Vector3<f64>) -> CommandResult {
         if !position.iter().all(|v| v.is_finite()) || position.norm() > 1e4 {
             return Denied("position is not finite".into());
+        }
+        if position.z > -limits::REPOSITION_MIN_HEIGHT {
+            return Denied(format!(
+                "{:.1} m above ground: under {} m",
+                -position.z,
+                limits::REPOSITION_MIN_HEIGHT
+            ));
         }
         if !self.commander.armed || self.land.on_ground() {
             return TemporarilyRejected("not flying".into());

@@ -106,6 +106,9 @@ impl MissionItem {
             MissionItem::Jump { target, .. } if target >= count => {
                 return Err(format!("jump to item {target} of a {count}-item plan"));
             }
+            MissionItem::Jump { repeat, .. } if repeat > MAX_JUMP_REPEAT => {
+                return Err(format!("jump repeat {repeat} over {MAX_JUMP_REPEAT}"));
+            }
             MissionItem::Attitude { roll, pitch, yaw } if !finite(&[roll, pitch, yaw]) => {
                 return Err("attitude is not finite".into());
             }
@@ -122,12 +125,82 @@ pub struct MissionPlan {
     pub items: Vec<MissionItem>,
 }
 
+/// Most times a DO_JUMP may repeat (PX4 keeps the count in 16 bits).
+pub const MAX_JUMP_REPEAT: u32 = u16::MAX as u32;
+
 impl MissionPlan {
     /// Checks every item; the first bad one is named (0-based).
     pub fn validate(&self) -> Result<(), (usize, String)> {
         for (i, item) in self.items.iter().enumerate() {
             item.validate(self.items.len()).map_err(|e| (i, e))?;
         }
+        if let Some(i) = self.idle_loop() {
+            return Err((i, "jump loop with nothing to fly".into()));
+        }
         Ok(())
+    }
+
+    /// A DO_JUMP whose loop flies nothing: from its target, only jumps and
+    /// speed changes (items done at once) until a jump is met again. Flown,
+    /// it would spin through items every tick.
+    fn idle_loop(&self) -> Option<usize> {
+        let n = self.items.len();
+        self.items.iter().enumerate().find_map(|(i, item)| {
+            let MissionItem::Jump { target, .. } = *item else {
+                return None;
+            };
+            let mut seen = vec![false; n];
+            let mut k = target;
+            while k < n {
+                match self.items[k] {
+                    MissionItem::Jump { target, .. } => {
+                        if seen[k] {
+                            return Some(i);
+                        }
+                        seen[k] = true;
+                        k = target;
+                    }
+                    MissionItem::ChangeSpeed { .. } => k += 1,
+                    _ => return None,
+                }
+            }
+            None
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(items: Vec<MissionItem>) -> Result<(), (usize, String)> {
+        MissionPlan { items }.validate()
+    }
+
+    fn jump(target: usize, repeat: u32) -> MissionItem {
+        MissionItem::Jump { target, repeat }
+    }
+
+    #[test]
+    fn jump_loops_that_fly_nothing_and_huge_repeats_are_refused() {
+        let wp = MissionItem::Waypoint {
+            position: nalgebra::Vector3::new(1.0, 0.0, -3.0),
+            hold: 0.0,
+            acceptance: 0.3,
+            yaw: None,
+        };
+        let speed = MissionItem::ChangeSpeed { speed: 2.0 };
+        assert!(plan(vec![wp, jump(0, 3)]).is_ok());
+        assert!(plan(vec![jump(1, 3), wp]).is_ok(), "a jump forward");
+        assert_eq!(plan(vec![wp, jump(1, 4)]).unwrap_err().0, 1, "to itself");
+        assert_eq!(plan(vec![wp, speed, jump(1, 4)]).unwrap_err().0, 2);
+        assert_eq!(
+            plan(vec![jump(2, 1), wp, jump(0, 1)]).unwrap_err().0,
+            0,
+            "two jumps chasing each other"
+        );
+        assert!(plan(vec![wp, jump(0, MAX_JUMP_REPEAT)]).is_ok());
+        let (i, why) = plan(vec![wp, jump(0, 4_000_000_000)]).unwrap_err();
+        assert_eq!(i, 1, "{why}");
     }
 }

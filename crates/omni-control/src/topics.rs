@@ -188,8 +188,42 @@ impl<const N: usize> Output<N> {
 pub struct MissionProgress {
     /// Item being flown (0-based).
     pub current: usize,
-    /// Items reached so far, in order (with repeats from jumps).
-    pub reached: Vec<usize>,
+    /// The last items reached, oldest first (with repeats from jumps; at
+    /// most [`MissionProgress::KEPT`] of them).
+    pub reached: std::collections::VecDeque<usize>,
+    /// How many items were reached in all.
+    pub reached_count: u64,
     /// Whether the last item has been reached.
     pub finished: bool,
+}
+
+impl MissionProgress {
+    /// How many of the last items reached are kept (memory stays bounded
+    /// however long a mission loops).
+    pub const KEPT: usize = 64;
+
+    /// Item `i` (0-based) was reached.
+    pub fn reach(&mut self, i: usize) {
+        if self.reached.len() == Self::KEPT {
+            self.reached.pop_front();
+        }
+        self.reached.push_back(i);
+        self.reached_count += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mission_progress_keeps_the_last_items_reached_and_counts_all() {
+        let mut p = MissionProgress::default();
+        for k in 0..10_000 {
+            p.reach(k % 3);
+        }
+        assert_eq!(p.reached_count, 10_000);
+        assert_eq!(p.reached.len(), MissionProgress::KEPT);
+        assert_eq!(p.reached.back(), Some(&(9_999 % 3)));
+    }
 }

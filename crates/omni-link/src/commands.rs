@@ -27,6 +27,8 @@ pub struct Cmd {
     pub p: [f32; 7],
     /// COMMAND_INT's x, y, z.
     pub int_pos: Option<(i32, i32, f32)>,
+    /// COMMAND_INT's frame (COMMAND_LONG: none; its altitudes are AMSL).
+    pub frame: Option<MavFrame>,
 }
 
 /// What a command comes to.
@@ -70,7 +72,7 @@ impl Gateway {
             MAV_CMD_SET_MESSAGE_INTERVAL => self.message_interval(link, &c.p).into(),
             MAV_CMD_REQUEST_MESSAGE => {
                 let snap = self.snapshot(fc, v);
-                match streams::build(c.p[0] as u32, &snap) {
+                match message_id(c.p[0]).and_then(|id| streams::build(id, &snap)) {
                     Some(m) => {
                         extra = m;
                         Accepted.into()
@@ -120,7 +122,10 @@ impl Gateway {
 
     /// MAV_CMD_SET_MESSAGE_INTERVAL: param1 the id, param2 us (0 default, -1 off).
     fn message_interval(&mut self, link: usize, p: &[f32; 7]) -> CommandResult {
-        let (id, us) = (p[0] as u32, p[1]);
+        let Some(id) = message_id(p[0]) else {
+            return Denied(format!("message id {} is not a whole number", p[0]));
+        };
+        let us = p[1];
         if !us.is_finite() || (us < 0.0 && us != -1.0) {
             Denied(format!("interval {us} us"))
         } else if self.links[link].streams.set_interval(id, us) {
@@ -250,12 +255,10 @@ fn set_home<const N: usize>(c: &Cmd, fc: &mut FlightController<N>) -> CommandRes
     if c.p[0] == 1.0 {
         return fc.command(Command::SetHome(None));
     }
-    match global_position(c) {
-        Some((lat, lon, alt)) => {
-            let at = Origin::of(fc.params()).local(lat, lon, alt);
-            fc.command(Command::SetHome(Some(at)))
-        }
-        None => Denied("home position is not finite".into()),
+    let (frame, at) = global_position(c);
+    match Origin::of(fc.params()).local_in_frame(frame, at, fc.home().z) {
+        Ok(at) => fc.command(Command::SetHome(Some(at))),
+        Err(e) => Denied(format!("home: {e}")),
     }
 }
 
@@ -274,20 +277,46 @@ fn change_speed<const N: usize>(p: &[f32; 7], fc: &mut FlightController<N>) -> C
     }
 }
 
-/// A command's latitude, longitude (degrees) and altitude (m AMSL): params
-/// 5-7, or COMMAND_INT's integer position; None unless all finite.
-fn global_position(c: &Cmd) -> Option<(f64, f64, f64)> {
-    let (lat, lon, alt) = match c.int_pos {
+/// A message id given as a float parameter: a whole number from 0 (NaN,
+/// negative, fractional and too large ones are none).
+fn message_id(p: f32) -> Option<u32> {
+    ((0.0..=16_777_215.0).contains(&p) && p.fract() == 0.0).then_some(p as u32)
+}
+
+/// A command's latitude, longitude (degrees) and altitude (m): params 5-7,
+/// or COMMAND_INT's integer position (INT32_MAX in both x and y: none, as
+/// NaN in a COMMAND_LONG), and the frame they are in (GLOBAL for
+/// COMMAND_LONG).
+fn global_position(c: &Cmd) -> (MavFrame, (f64, f64, f64)) {
+    let at = match c.int_pos {
+        Some((i32::MAX, i32::MAX, z)) => (f64::NAN, f64::NAN, f64::from(z)),
         Some((x, y, z)) => (f64::from(x) * 1e-7, f64::from(y) * 1e-7, f64::from(z)),
         None => (f64::from(c.p[4]), f64::from(c.p[5]), f64::from(c.p[6])),
     };
-    (lat.is_finite() && lon.is_finite() && alt.is_finite()).then_some((lat, lon, alt))
+    (c.frame.unwrap_or(MavFrame::MAV_FRAME_GLOBAL), at)
 }
 
+/// MAV_CMD_DO_REPOSITION: to a global position in the command's frame
+/// (AMSL, or relative to home); as PX4, a NaN latitude and longitude keep
+/// the horizontal position and a NaN altitude the altitude.
 fn reposition<const N: usize>(c: &Cmd, fc: &mut FlightController<N>) -> CommandResult {
-    let Some((lat, lon, alt)) = global_position(c) else {
-        return Denied("position is not finite".into());
+    let (frame, (lat, lon, alt)) = global_position(c);
+    let origin = Origin::of(fc.params());
+    let here = fc.estimate().position;
+    let z = if alt.is_nan() {
+        Ok(here.z)
+    } else {
+        origin.z_in_frame(frame, alt, fc.home().z)
     };
-    let position = Origin::of(fc.params()).local(lat, lon, alt);
-    fc.command(Command::Reposition { position })
+    let horizontal = if lat.is_nan() && lon.is_nan() {
+        Ok(here)
+    } else {
+        origin.local_in_frame(frame, (lat, lon, 0.0), 0.0)
+    };
+    match (horizontal, z) {
+        (Ok(h), Ok(z)) => fc.command(Command::Reposition {
+            position: nalgebra::Vector3::new(h.x, h.y, z),
+        }),
+        (Err(e), _) | (_, Err(e)) => Denied(format!("reposition: {e}")),
+    }
 }

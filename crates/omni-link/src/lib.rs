@@ -217,6 +217,7 @@ impl Gateway {
                     id: c.command,
                     p,
                     int_pos: None,
+                    frame: None,
                 };
                 self.command(link, &cmd, fc, v)
             }
@@ -228,6 +229,7 @@ impl Gateway {
                     id: c.command,
                     p,
                     int_pos: Some((c.x, c.y, c.z)),
+                    frame: Some(c.frame),
                 };
                 self.command(link, &cmd, fc, v)
             }

@@ -64,7 +64,19 @@ pub fn read(m: &PARAM_REQUEST_READ_DATA, p: &Params) -> Vec<MavMessage> {
     } else {
         Params::index(&name(&m.param_id))
     };
-    index.map(|i| vec![param_value(p, i)]).unwrap_or_default()
+    match index {
+        Some(i) => vec![param_value(p, i)],
+        // PX4 sends nothing; the PARAM_ERROR of the newer parameter
+        // protocol is not in this dialect: a text says why.
+        None if m.param_index >= 0 => vec![statustext(
+            true,
+            &format!("no parameter {}: 0 to {}", m.param_index, SPECS.len() - 1),
+        )],
+        None => vec![statustext(
+            true,
+            &format!("no parameter {}", name(&m.param_id)),
+        )],
+    }
 }
 
 /// PARAM_SET: the stored value echoed, changed or (refused) unchanged.
@@ -143,6 +155,13 @@ mod tests {
             param_index: 999,
             ..by_name
         };
-        assert!(read(&past, fc.params()).is_empty());
+        let MavMessage::STATUSTEXT(t) = &read(&past, fc.params())[0] else {
+            panic!("no PARAM_VALUE for an index out of range, but a text")
+        };
+        assert!(t
+            .text
+            .to_str()
+            .unwrap()
+            .starts_with("no parameter 999: 0 to"));
     }
 }

@@ -101,7 +101,7 @@ impl MissionExecutor {
         if let Some(MissionItem::Land { .. } | MissionItem::ReturnToLaunch) =
             self.plan.items.get(p.current)
         {
-            p.reached.push(p.current);
+            p.reach(p.current);
             p.current += 1;
             p.finished = p.current >= self.plan.items.len();
             self.run.timer = None;
@@ -142,7 +142,7 @@ impl MissionExecutor {
         if done {
             let p = &mut self.progress;
             let i = p.current;
-            p.reached.push(i);
+            p.reach(i);
             p.current += 1;
             self.run.timer = None;
             log.say(false, format!("mission item {i} reached"));
@@ -229,7 +229,7 @@ impl MissionExecutor {
             run.jumps.resize(n, 0);
         }
         let i = p.current;
-        p.reached.push(i);
+        p.reach(i);
         run.timer = None;
         if run.jumps[i] < repeat {
             run.jumps[i] += 1;

@@ -121,4 +121,7 @@ pub mod limits {
     pub const WAYPOINT_ACCEPTANCE: f64 = 0.3;
     /// Range of a mission's speed change (DO_CHANGE_SPEED), m/s: that of REF_VEL_MAX.
     pub const MISSION_SPEED: (f64, f64) = (0.1, 20.0);
+    /// Lowest height above the ground (NED z = 0) a reposition may ask
+    /// for, m: lower would fly the vehicle into the ground, armed.
+    pub const REPOSITION_MIN_HEIGHT: f64 = 0.5;
 }

@@ -9,7 +9,7 @@ use omni_control::mission::{MissionItem, MissionPlan};
 use omni_control::params::limits::WAYPOINT_ACCEPTANCE;
 use omni_control::params::Params;
 
-use crate::geo::Origin;
+use crate::geo::{Origin, PositionError};
 
 /// An item's position as local NED (m), by its frame. `home_z` is home's
 /// NED z (m), for altitudes relative to home.
@@ -19,30 +19,31 @@ fn position(
     home_z: f64,
 ) -> Result<Vector3<f64>, MavMissionResult> {
     use MavMissionResult::*;
-    let z = || {
-        it.z.is_finite()
-            .then_some(f64::from(it.z))
-            .ok_or(MAV_MISSION_INVALID_PARAM7)
-    };
-    match it.frame {
-        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => {
-            let (lat, lon) = (f64::from(it.x) * 1e-7, f64::from(it.y) * 1e-7);
-            let ned = Origin::of(params).local(lat, lon, 0.0);
-            Ok(Vector3::new(ned.x, ned.y, home_z - z()?))
+    if it.frame == MavFrame::MAV_FRAME_LOCAL_NED {
+        if !it.z.is_finite() {
+            return Err(MAV_MISSION_INVALID_PARAM7);
         }
-        // Altitude above mean sea level (MAVProxy's waypoint files, QGC's
-        // home item): the local frame's origin is HOME_ALT on the ground.
-        MavFrame::MAV_FRAME_GLOBAL | MavFrame::MAV_FRAME_GLOBAL_INT => {
-            let (lat, lon) = (f64::from(it.x) * 1e-7, f64::from(it.y) * 1e-7);
-            Ok(Origin::of(params).local(lat, lon, z()?))
-        }
-        MavFrame::MAV_FRAME_LOCAL_NED => Ok(Vector3::new(
+        return Ok(Vector3::new(
             f64::from(it.x) * 1e-4,
             f64::from(it.y) * 1e-4,
-            z()?,
-        )),
-        _ => Err(MAV_MISSION_UNSUPPORTED_FRAME),
+            f64::from(it.z),
+        ));
     }
+    let global = (
+        f64::from(it.x) * 1e-7,
+        f64::from(it.y) * 1e-7,
+        f64::from(it.z),
+    );
+    // GLOBAL: altitude above mean sea level (MAVProxy's waypoint files,
+    // QGC's home item): the local frame's origin is HOME_ALT on the ground.
+    Origin::of(params)
+        .local_in_frame(it.frame, global, home_z)
+        .map_err(|e| match e {
+            PositionError::Latitude(_) => MAV_MISSION_INVALID_PARAM5_X,
+            PositionError::Longitude(_) => MAV_MISSION_INVALID_PARAM6_Y,
+            PositionError::Altitude(_) => MAV_MISSION_INVALID_PARAM7,
+            PositionError::Frame(_) => MAV_MISSION_UNSUPPORTED_FRAME,
+        })
 }
 
 /// A time parameter (param1, s): finite and not negative.
@@ -171,16 +172,37 @@ pub fn convert(
     }
 }
 
-/// The plan for a list of items, or the first refusal.
+/// What a refusal's code names, for the STATUSTEXT beside it.
+fn what(r: MavMissionResult) -> &'static str {
+    use MavMissionResult::*;
+    match r {
+        MAV_MISSION_INVALID_PARAM5_X => "latitude or x",
+        MAV_MISSION_INVALID_PARAM6_Y => "longitude or y",
+        MAV_MISSION_INVALID_PARAM7 => "altitude",
+        MAV_MISSION_UNSUPPORTED_FRAME => "frame",
+        MAV_MISSION_UNSUPPORTED => "command",
+        _ => "parameter",
+    }
+}
+
+/// The plan for a list of items, or the first refusal: its code and a text
+/// naming the item (0-based) and what is wrong.
 pub fn plan(
     items: &[MISSION_ITEM_INT_DATA],
     params: &Params,
     home_z: f64,
-) -> Result<MissionPlan, MavMissionResult> {
-    let items: Result<Vec<MissionItem>, MavMissionResult> =
-        items.iter().map(|it| convert(it, params, home_z)).collect();
-    let plan = MissionPlan { items: items? };
-    plan.validate()
-        .map_err(|_| MavMissionResult::MAV_MISSION_INVALID)?;
+) -> Result<MissionPlan, (MavMissionResult, String)> {
+    let mut plan = MissionPlan::default();
+    for (i, it) in items.iter().enumerate() {
+        let item = convert(it, params, home_z)
+            .map_err(|r| (r, format!("item {i}: bad {} ({r:?})", what(r))))?;
+        plan.items.push(item);
+    }
+    plan.validate().map_err(|(i, e)| {
+        (
+            MavMissionResult::MAV_MISSION_INVALID,
+            format!("item {i}: {e}"),
+        )
+    })?;
     Ok(plan)
 }

@@ -80,8 +80,8 @@ pub struct MissionLink {
     items: Vec<MISSION_ITEM_INT_DATA>,
     /// Upload in progress.
     upload: Option<Upload>,
-    /// Items reached already told (index into the controller's list).
-    reached_told: usize,
+    /// How many items reached were told (of the controller's count).
+    reached_told: u64,
     /// Current item last told.
     current_told: Option<u16>,
 }
@@ -164,7 +164,7 @@ impl MissionLink {
         };
         let plan = match items::plan(&items, fc.params(), home_z) {
             Ok(plan) => plan,
-            Err(result) => return refused(format!("{result:?}"), result),
+            Err((result, why)) => return refused(why, result),
         };
         match fc.command(Command::UploadMission(plan)) {
             CommandResult::Accepted => {
@@ -283,16 +283,19 @@ impl MissionLink {
     /// since the last call, MISSION_CURRENT when it changes.
     pub fn progress<const N: usize>(&mut self, fc: &FlightController<N>) -> Vec<MavMessage> {
         let p = fc.mission_progress();
-        if p.reached.len() < self.reached_told {
+        if p.reached_count < self.reached_told {
             self.reached_told = 0;
         }
-        let mut out: Vec<MavMessage> = p.reached[self.reached_told..]
-            .iter()
+        // Those reached since the last call that are still kept.
+        let new = (p.reached_count - self.reached_told).min(p.reached.len() as u64) as usize;
+        let mut out: Vec<MavMessage> = p
+            .reached
+            .range(p.reached.len() - new..)
             .map(|&seq| {
                 MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq: seq as u16 })
             })
             .collect();
-        self.reached_told = p.reached.len();
+        self.reached_told = p.reached_count;
         let current = p.current as u16;
         if self.current_told != Some(current) && !self.items.is_empty() {
             self.current_told = Some(current);

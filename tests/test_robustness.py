@@ -1,0 +1,114 @@
+"""System tests of the robustness issue: input a client may send by
+mistake (or on purpose) gets a clear answer and never flies the vehicle
+somewhere it was not asked to go. Each case failed on the binary before
+its fix (the closing note names the commit)."""
+
+import math
+
+from omnigcs import MAV, units
+from omnigcs import mission as ms
+
+REL = MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+def settle_at(link, z, what, timeout=30):
+    """Waits until the vehicle holds NED z (m) within 5 cm, slowly."""
+    return link.wait_until(lambda m: m.get_type() == "LOCAL_POSITION_NED" and abs(m.z - z) < 0.05
+                           and abs(m.vz) < 0.05, what, timeout)
+
+
+def test_reposition_honours_its_frame_and_refuses_what_it_cannot_fly(hover):
+    """DO_REPOSITION as COMMAND_INT in GLOBAL_RELATIVE_ALT_INT: z is above
+    home, not above sea level (which flew the vehicle into the ground);
+    NaN latitude and longitude keep the horizontal position (as PX4);
+    terrain and local frames, off-globe coordinates and targets under
+    0.5 m above the ground are refused with a text."""
+    sitl, home = hover
+    h = sitl.state("HOME_POSITION")
+    here = sitl.position()
+    lat, lon = (v * 1e-7 for v in units.ned_to_latlon(here.x, here.y, h.latitude, h.longitude))
+    result, texts = sitl.command_int(MAV.MAV_CMD_DO_REPOSITION, REL, (-1, 0, 0, math.nan), round(lat * 1e7),
+                                     round(lon * 1e7), 3.0)
+    assert result == MAV.MAV_RESULT_ACCEPTED, texts
+    pos = settle_at(sitl, home[2] - 3.0, "3 m above home")
+    assert math.dist((pos.x, pos.y), (here.x, here.y)) < 0.05
+    # NaN lat/lon: only the altitude changes (x, y = INT32_MAX in COMMAND_INT).
+    big = 2**31 - 1
+    result, texts = sitl.command_int(MAV.MAV_CMD_DO_REPOSITION, REL, (-1, 0, 0, math.nan), big, big, 4.0)
+    assert result == MAV.MAV_RESULT_ACCEPTED, texts
+    pos = settle_at(sitl, home[2] - 4.0, "4 m above home")
+    assert math.dist((pos.x, pos.y), (here.x, here.y)) < 0.05
+    refused = [
+        (MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT, lat, lon, 3.0, "frame"),
+        (MAV.MAV_FRAME_LOCAL_NED, 0, 0, -3.0, "frame"),
+        (REL, 100.0, lon, 3.0, "latitude"),
+        (REL, -200.0, lon, 3.0, "latitude"),
+        (REL, lat, 200.0, 3.0, "longitude"),
+        (REL, lat, lon, 0.2, "above ground"),
+        (MAV.MAV_FRAME_GLOBAL_INT, lat, lon, 3.0, "above ground"),  # 3 m AMSL: underground
+    ]
+    for frame, la, lo, alt, why in refused:
+        x, y = (int(la * 1e7), int(lo * 1e7)) if frame != MAV.MAV_FRAME_LOCAL_NED else (0, 0)
+        result, texts = sitl.command_int(MAV.MAV_CMD_DO_REPOSITION, frame, (-1, 0, 0, math.nan), x, y, alt)
+        assert result == MAV.MAV_RESULT_DENIED, (frame, la, lo, alt)
+        assert any(why in t for t in texts), (why, texts)
+    pos = sitl.position()
+    assert abs(pos.z - (home[2] - 4.0)) < 0.05, "a refused reposition moved it"
+
+
+def upload_refused(link, items):
+    """Uploads items that must be refused: (MISSION_ACK type, texts)."""
+    start = len(link.texts)
+    result = ms.upload(link, items)
+    link.pump(sim=0.1)
+    return result, link.texts[start:]
+
+
+def test_missions_with_impossible_coordinates_or_endless_jumps_are_refused(sitl):
+    """Latitude 100 or -200 and longitude 200 were ACCEPTED (and flown north
+    until the fence); a DO_JUMP to itself with 4e9 repeats was accepted and
+    spun every tick. Each is refused with the MAV_MISSION_RESULT that names
+    the field, and a text naming the item."""
+    wp = lambda seq, lat, lon: ms.item(seq, MAV.MAV_CMD_NAV_WAYPOINT, x=lat, y=lon, z=3.0)
+    lat, lon = units.HOME_LAT * 1e-7, units.HOME_LON * 1e-7
+    cases = [
+        ([wp(0, lat, lon), wp(1, 100.0, lon)], MAV.MAV_MISSION_INVALID_PARAM5_X, "item 1"),
+        ([wp(0, -200.0, lon)], MAV.MAV_MISSION_INVALID_PARAM5_X, "item 0"),
+        ([wp(0, lat, 200.0)], MAV.MAV_MISSION_INVALID_PARAM6_Y, "item 0"),
+        ([wp(0, lat, lon), ms.item(1, MAV.MAV_CMD_DO_JUMP, params=(1, 4, 0, 0))], MAV.MAV_MISSION_INVALID,
+         "item 1: jump loop"),
+        ([wp(0, lat, lon), ms.item(1, MAV.MAV_CMD_DO_JUMP, params=(0, 4e9, 0, 0))], MAV.MAV_MISSION_INVALID,
+         "item 1: jump repeat"),
+    ]
+    for items, expected, text in cases:
+        result, texts = upload_refused(sitl, items)
+        assert result == expected, (text, result, texts)
+        assert any(text in t for t in texts), (text, texts)
+    # A loop that flies something is fine.
+    ok = [wp(0, lat, lon), ms.item(1, MAV.MAV_CMD_DO_JUMP, params=(0, 3, 0, 0))]
+    assert ms.upload(sitl, ok) == MAV.MAV_MISSION_ACCEPTED
+
+
+def test_message_interval_refuses_ids_that_are_not_messages(sitl):
+    """SET_MESSAGE_INTERVAL with an id of NaN or -5 was ACCEPTED and applied
+    to HEARTBEAT (id 0): heartbeats stopped and clients dropped the link.
+    REQUEST_MESSAGE likewise sent a HEARTBEAT for NaN."""
+    for bad in (math.nan, -5.0, 1.5, 1e9):
+        result, texts = sitl.command_long(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, bad, -1)
+        assert result == MAV.MAV_RESULT_DENIED, (bad, result)
+        assert any("whole number" in t for t in texts), texts
+        result, _ = sitl.command_long(MAV.MAV_CMD_REQUEST_MESSAGE, bad)
+        assert result == MAV.MAV_RESULT_DENIED, (bad, result)
+    t0 = sitl.sim_time()
+    sitl.pump(sim=2.0, timeout=10)
+    beats = sitl.heartbeats(t0)
+    assert len(beats) >= 1, "heartbeats stopped"
+
+
+def test_a_parameter_index_out_of_range_gets_a_text(sitl):
+    """PARAM_REQUEST_READ past the table got no reply at all (as PX4; the
+    PARAM_ERROR of the newer protocol is not in the dialect): a STATUSTEXT
+    names the range."""
+    start = len(sitl.texts)
+    sitl.mav.param_request_read_send(1, 1, b"", 999)
+    sitl.wait_text("no parameter 999", after=start, timeout=5)
