@@ -112,3 +112,26 @@ def test_a_parameter_index_out_of_range_gets_a_text(sitl):
     start = len(sitl.texts)
     sitl.mav.param_request_read_send(1, 1, b"", 999)
     sitl.wait_text("no parameter 999", after=start, timeout=5)
+
+
+def test_every_command_gets_exactly_one_ack(sitl):
+    """COMMAND_LONG with an id the SITL does not handle got no COMMAND_ACK
+    for 65,371 of the 65,536 ids (35, 36, 43000-43002 among them), though
+    the README promises UNSUPPORTED. Over the socket: those ids, the ends of
+    the range and random draws each get exactly one ack, UNSUPPORTED for
+    the ids not handled (every id is swept without sockets in
+    crates/omni-link/tests/every_command.rs)."""
+    import random
+    rng = random.Random(15)
+    ids = [35, 36, 43000, 43001, 43002, 0, 1, 65535, 31000] + [rng.randrange(65536) for _ in range(40)]
+    handled = {MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LAND,
+               MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_CMD_SET_MESSAGE_INTERVAL}
+    ids = [i for i in ids if i not in handled]
+    start = len(sitl.log)
+    for cmd in ids:
+        result, _ = sitl.command_long(cmd, 0)
+        assert result == MAV.MAV_RESULT_UNSUPPORTED, (cmd, result)
+    sitl.pump(sim=0.5)
+    acks = [m.command for _, m in sitl.logged("COMMAND_ACK", after=start)]
+    for cmd in set(ids):
+        assert acks.count(cmd) == ids.count(cmd), (cmd, acks.count(cmd))

@@ -111,6 +111,9 @@ impl Harness {
                 return Err(format!("reply {} did not encode", m.message_name()));
             }
         }
+        if got.frames.iter().any(|f| f.is_empty()) {
+            return Err("a framed reply is empty".into());
+        }
         for r in gw.take_requests() {
             if let Request::Rotor { index, failed } = r {
                 self.tick.plant_mut().set_rotor_failed(index, failed);

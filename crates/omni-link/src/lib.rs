@@ -37,6 +37,7 @@ pub use text::{command_ack, events, statustext};
 
 use commands::Cmd;
 use framing::Piece;
+pub use framing::RawAck;
 use identity::{for_our_system, for_us};
 use signing::Signer;
 
@@ -64,6 +65,9 @@ pub enum Request {
 pub struct Ingested {
     /// Replies for the sender.
     pub replies: Vec<MavMessage>,
+    /// Replies already framed for the link, sent after `replies`: the
+    /// COMMAND_ACKs (UNSUPPORTED) of commands the dialect has no name for.
+    pub frames: Vec<Vec<u8>>,
     /// At least one frame was valid and (when signing is on) authentic:
     /// the sender may become the link's peer.
     pub authentic: bool,
@@ -145,7 +149,7 @@ impl Gateway {
 
     /// One message as a MAVLink 2 frame for a link (signed when signing is
     /// on); `unix_us` is the wall clock, for the signature's timestamp.
-    pub fn encode(&mut self, link: usize, msg: &MavMessage, unix_us: u64) -> Vec<u8> {
+    pub fn encode<M: mavlink::Message>(&mut self, link: usize, msg: &M, unix_us: u64) -> Vec<u8> {
         let Some(state) = self.links.get_mut(link) else {
             return Vec::new();
         };
@@ -190,6 +194,17 @@ impl Gateway {
                     }
                     let replies = self.dispatch(link, &f.from, &f.msg, &f.payload, fc, v);
                     out.replies.extend(replies);
+                }
+                Piece::Unknown(c) => {
+                    out.authentic = true;
+                    fc.command(Command::LinkAlive);
+                    if for_us(c.target.0, c.target.1) {
+                        let ack = RawAck {
+                            command: c.command,
+                            result: MavResult::MAV_RESULT_UNSUPPORTED,
+                        };
+                        out.frames.push(self.encode(link, &ack, unix_us));
+                    }
                 }
             }
         }

@@ -105,13 +105,18 @@ impl Net {
     fn send(&mut self, link: usize, msg: &MavMessage, to: Option<SocketAddr>) {
         let now = unix_us();
         let bytes = self.gw.encode(link, msg, now);
+        self.send_frame(link, &bytes, to, now);
+    }
+
+    /// One frame (encoded for the link) to `to`, or the link's peer.
+    fn send_frame(&mut self, link: usize, bytes: &[u8], to: Option<SocketAddr>, now: u64) {
         // The tlog is what a ground station on the first link received and
         // sent (every link has its own sequence numbers: all of them in
         // one file read as 95 % loss to mavloss).
         if link == TLOG_LINK {
-            recorder::tlog_write(&mut self.tlog, now, &bytes);
+            recorder::tlog_write(&mut self.tlog, now, bytes);
         }
-        self.links.send(link, &bytes, to);
+        self.links.send(link, bytes, to);
     }
 
     /// One datagram from `from` (None: replayed) on a link.
@@ -145,6 +150,9 @@ impl Net {
         };
         for r in &got.replies {
             self.send(link, r, from);
+        }
+        for f in &got.frames {
+            self.send_frame(link, f, from, self::unix_us());
         }
         if first {
             for w in self.boot_warnings.clone() {
