@@ -5,6 +5,7 @@ its fix (the closing note names the commit)."""
 
 import math
 
+import omnigcs
 from omnigcs import MAV, units
 from omnigcs import mission as ms
 
@@ -135,3 +136,50 @@ def test_every_command_gets_exactly_one_ack(sitl):
     acks = [m.command for _, m in sitl.logged("COMMAND_ACK", after=start)]
     for cmd in set(ids):
         assert acks.count(cmd) == ids.count(cmd), (cmd, acks.count(cmd))
+
+
+def test_position_targets_the_sitl_cannot_read_are_refused_once_a_second(hover):
+    """SET_POSITION_TARGET_LOCAL_NED with type_mask bits 12-15, or a frame
+    the dialect has no name for, was dropped silently: offboard timed out
+    and landed with no reason. Streamed at 20 Hz for 3 s, each is refused
+    with a text naming the field, at most once a second; a global target
+    in a local frame, or off the globe, likewise."""
+    sitl, home = hover
+    pos_only = 0b110111111000
+    cases = [
+        (lambda _t: sitl.mav.set_position_target_local_ned_send(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, pos_only | 1 << 12,
+                                                             0, 0, -3, 0, 0, 0, 0, 0, 0, 0, 0), "type_mask 0x1000"),
+        (lambda _t: sitl.mav.set_position_target_local_ned_send(0, 1, 1, 99, pos_only, 0, 0, -3, 0, 0, 0, 0, 0, 0, 0, 0),
+         "frame 99"),
+        (lambda _t: sitl.mav.set_position_target_global_int_send(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, pos_only,
+                                                              units.HOME_LAT, units.HOME_LON, 3.0,
+                                                              0, 0, 0, 0, 0, 0, 0, 0), "frame 1"),
+        (lambda _t: sitl.mav.set_position_target_global_int_send(0, 1, 1, REL, pos_only, 1_000_000_000, units.HOME_LON,
+                                                              3.0, 0, 0, 0, 0, 0, 0, 0, 0), "latitude 100"),
+    ]
+    for send, why in cases:
+        start = len(sitl.texts)
+        t0 = sitl.sim_time()
+        sitl.pump(sim=3.0, send=send, rate=20.0, timeout=20)
+        told = [t for t in sitl.texts[start:] if "target refused" in t]
+        assert told and all(why in t for t in told), (why, told)
+        assert 2 <= len(told) <= 4, (why, told, sitl.sim_time() - t0)
+    pos = sitl.position()
+    assert abs(pos.z - home[2] + 2.0) < 0.05, "a refused target moved it"
+
+
+def test_legacy_set_mode_with_px4_custom_modes(hover):
+    """SET_MODE with base_mode CUSTOM_MODE_ENABLED and a PX4 custom_mode (as
+    pymavlink's older helpers send) changed nothing and said nothing: the
+    dialect's MavMode has no value 1. It switches the mode, and a refusal
+    (manual modes, no CUSTOM_MODE_ENABLED) comes as a text."""
+    sitl, _ = hover
+    rtl = (4 << 16) | (5 << 24)
+    sitl.mav.set_mode_send(1, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, rtl)
+    sitl.wait_until(lambda m: m.get_type() == "HEARTBEAT" and omnigcs.mode_of(m) == "RTL", "AUTO.RTL", 10)
+    start = len(sitl.texts)
+    sitl.mav.set_mode_send(1, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 2 << 16)  # ALTCTL
+    sitl.wait_text("mode refused: manual modes", after=start, timeout=5)
+    sitl.mav.set_mode_send(1, MAV.MAV_MODE_FLAG_SAFETY_ARMED, (4 << 16) | (3 << 24))
+    sitl.wait_text("lacks CUSTOM_MODE_ENABLED", after=start, timeout=5)
+    assert sitl.mode() == "RTL"

@@ -2,11 +2,8 @@
 //! [`FRAMES_PER_DATAGRAM`], our own reflected frames ignored), the signing
 //! gate each must pass, and frames built (signed when signing is on).
 
-use mavlink::common::{
-    MavMessage, MavResult, COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA,
-};
-use mavlink::error::ParserError;
-use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message, MessageData};
+use mavlink::common::MavMessage;
+use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 
 use crate::identity::{COMPONENT_ID, SYSTEM_ID};
 use crate::signing::{self, Signer, Verdict};
@@ -48,78 +45,9 @@ pub enum Piece {
     Frame(Box<Frame>),
     /// Dropped for want of a valid signature: why, and the message's name.
     Refused(Verdict, &'static str),
-    /// A COMMAND_LONG or COMMAND_INT this dialect cannot read (a command id
-    /// or a frame it has no name for), authentic: it still gets its ack.
-    Unknown(UnknownCommand),
-}
-
-/// What is read of a command the dialect cannot parse.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct UnknownCommand {
-    /// The command id.
-    pub command: u16,
-    /// Its target system and component.
-    pub target: (u8, u8),
-}
-
-/// COMMAND_LONG's and COMMAND_INT's command (at byte 28 of both payloads)
-/// and targets (30, 31), from a payload MAVLink 2 may have cut short.
-fn unknown_command(id: u32, payload: &[u8]) -> Option<UnknownCommand> {
-    if id != COMMAND_LONG_DATA::ID && id != COMMAND_INT_DATA::ID {
-        return None;
-    }
-    let mut p = [0u8; 32];
-    for (d, b) in p.iter_mut().zip(payload) {
-        *d = *b;
-    }
-    Some(UnknownCommand {
-        command: u16::from_le_bytes([p[28], p[29]]),
-        target: (p[30], p[31]),
-    })
-}
-
-/// COMMAND_ACK for any command id (the dialect's COMMAND_ACK_DATA holds a
-/// MavCmd, which has no value for the ids it does not know).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawAck {
-    /// The command id acknowledged.
-    pub command: u16,
-    /// The result.
-    pub result: MavResult,
-}
-
-impl Message for RawAck {
-    fn message_id(&self) -> u32 {
-        COMMAND_ACK_DATA::ID
-    }
-    fn message_name(&self) -> &'static str {
-        COMMAND_ACK_DATA::NAME
-    }
-    fn target_system_id(&self) -> Option<u8> {
-        None
-    }
-    fn target_component_id(&self) -> Option<u8> {
-        None
-    }
-    fn ser(&self, _: MavlinkVersion, bytes: &mut [u8]) -> usize {
-        let c = self.command.to_le_bytes();
-        let payload = [c[0], c[1], self.result as u8];
-        bytes[..3].copy_from_slice(&payload);
-        // MAVLink 2 sends a payload without its trailing zeros (one kept).
-        payload.iter().rposition(|b| *b != 0).map_or(1, |i| i + 1)
-    }
-    fn parse(_: MavlinkVersion, id: u32, _: &[u8]) -> Result<Self, ParserError> {
-        Err(ParserError::UnknownMessage { id })
-    }
-    fn message_id_from_name(_: &str) -> Option<u32> {
-        None
-    }
-    fn default_message_from_id(_: u32) -> Option<Self> {
-        None
-    }
-    fn extra_crc(_: u32) -> u8 {
-        COMMAND_ACK_DATA::EXTRA_CRC
-    }
+    /// An authentic frame of a message the dialect knows but cannot read
+    /// (an enum or flag value it has no name for): its id and payload.
+    Unparsed(u32, Vec<u8>),
 }
 
 /// What came of a datagram's frames.
@@ -159,13 +87,12 @@ pub fn cut(datagram: &[u8], signer: Option<&mut Signer>, unix_us: u64) -> Cut {
         });
         let authentic = verdict == Verdict::Authentic;
         let Ok(msg) = MavMessage::parse(MavlinkVersion::V2, raw.message_id(), raw.payload()) else {
-            match unknown_command(raw.message_id(), raw.payload()) {
-                Some(c) if authentic => out.pieces.push(Piece::Unknown(c)),
-                Some(_) => out
-                    .pieces
-                    .push(Piece::Refused(verdict, COMMAND_LONG_DATA::NAME)),
-                None => {}
-            }
+            // Its CRC passed with the extra of a known id.
+            out.pieces.push(if authentic {
+                Piece::Unparsed(raw.message_id(), raw.payload().to_vec())
+            } else {
+                Piece::Refused(verdict, "unreadable frame")
+            });
             continue;
         };
         if !authentic && !read_only(&msg) {

@@ -23,6 +23,7 @@ pub mod signing;
 pub mod snapshot;
 pub mod streams;
 pub mod text;
+pub mod unparsed;
 
 use mavlink::common::*;
 use mavlink::MavHeader;
@@ -37,9 +38,10 @@ pub use text::{command_ack, events, statustext};
 
 use commands::Cmd;
 use framing::Piece;
-pub use framing::RawAck;
 use identity::{for_our_system, for_us};
 use signing::Signer;
+use unparsed::Answer;
+pub use unparsed::RawAck;
 
 /// What the shell must do for a command the gateway accepted or passed on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +86,8 @@ struct LinkState {
     sequence: u8,
     /// When a dropped frame was last told in a STATUSTEXT, s (sim time).
     refusal_told: f64,
+    /// When an unreadable target was last told, s (sim time).
+    unreadable_told: f64,
 }
 
 impl Default for LinkState {
@@ -93,6 +97,7 @@ impl Default for LinkState {
             params: param::ListTransfer::default(),
             sequence: 0,
             refusal_told: f64::NEG_INFINITY,
+            unreadable_told: f64::NEG_INFINITY,
         }
     }
 }
@@ -195,15 +200,22 @@ impl Gateway {
                     let replies = self.dispatch(link, &f.from, &f.msg, &f.payload, fc, v);
                     out.replies.extend(replies);
                 }
-                Piece::Unknown(c) => {
+                Piece::Unparsed(id, payload) => {
                     out.authentic = true;
                     fc.command(Command::LinkAlive);
-                    if for_us(c.target.0, c.target.1) {
-                        let ack = RawAck {
-                            command: c.command,
-                            result: MavResult::MAV_RESULT_UNSUPPORTED,
-                        };
-                        out.frames.push(self.encode(link, &ack, unix_us));
+                    match unparsed::answer(id, &payload) {
+                        Answer::Ack(ack) => out.frames.push(self.encode(link, &ack, unix_us)),
+                        Answer::Text(why) => {
+                            let state = &mut self.links[link];
+                            if v.t - state.unreadable_told >= unparsed::UNREADABLE_TELL_S {
+                                state.unreadable_told = v.t;
+                                out.replies.push(statustext(true, &why));
+                            }
+                        }
+                        Answer::SetMode { base, custom } => {
+                            out.replies.extend(set_mode(base, custom, fc))
+                        }
+                        Answer::Nothing => {}
                     }
                 }
             }
@@ -248,7 +260,9 @@ impl Gateway {
                 };
                 self.command(link, &cmd, fc, v)
             }
-            M::SET_MODE(m) if for_our_system(m.target_system) => set_mode(m, fc),
+            M::SET_MODE(m) if for_our_system(m.target_system) => {
+                set_mode(m.base_mode as u8, m.custom_mode, fc)
+            }
             M::PARAM_REQUEST_LIST(m) if for_us(m.target_system, m.target_component) => {
                 self.links[link].params.start();
                 vec![]
@@ -267,7 +281,7 @@ impl Gateway {
                 self.offboard.attitude(m, payload, fc, t)
             }
             M::SET_ACTUATOR_CONTROL_TARGET(m) if for_us(m.target_system, m.target_component) => {
-                offboard::actuator_control(m, fc)
+                self.offboard.actuator_control(m, fc, t)
             }
             _ => self.dispatch_mission(link, from, msg, fc, v),
         }
@@ -358,14 +372,30 @@ impl Gateway {
     }
 }
 
-/// The legacy SET_MODE: PX4's custom mode in custom_mode.
-fn set_mode<const N: usize>(m: &SET_MODE_DATA, fc: &mut FlightController<N>) -> Vec<MavMessage> {
-    let (main, sub) = ((m.custom_mode >> 16) & 0xff, (m.custom_mode >> 24) & 0xff);
-    match mode_from_px4(main, sub) {
-        Ok(mode) => {
-            fc.command(Command::SetMode(mode));
-            vec![]
-        }
-        Err(why) => vec![statustext(true, &format!("mode refused: {why}"))],
+/// The legacy SET_MODE: PX4's custom mode in custom_mode, with
+/// CUSTOM_MODE_ENABLED in base_mode (a flag the dialect's MavMode cannot
+/// hold, so most SET_MODEs arrive unparsed). It has no ack: a refusal is
+/// a text.
+fn set_mode<const N: usize>(
+    base_mode: u8,
+    custom_mode: u32,
+    fc: &mut FlightController<N>,
+) -> Vec<MavMessage> {
+    const CUSTOM_MODE_ENABLED: u8 = 1;
+    if base_mode & CUSTOM_MODE_ENABLED == 0 {
+        return vec![statustext(
+            true,
+            "mode refused: base_mode lacks CUSTOM_MODE_ENABLED",
+        )];
     }
+    let (main, sub) = ((custom_mode >> 16) & 0xff, (custom_mode >> 24) & 0xff);
+    let why = match mode_from_px4(main, sub) {
+        Ok(mode) => match fc.command(Command::SetMode(mode)) {
+            omni_control::CommandResult::Accepted => return vec![],
+            omni_control::CommandResult::Denied(why)
+            | omni_control::CommandResult::TemporarilyRejected(why) => why,
+        },
+        Err(why) => why,
+    };
+    vec![statustext(true, &format!("mode refused: {why}"))]
 }

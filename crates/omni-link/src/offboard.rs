@@ -11,7 +11,7 @@ use omni_control::setpoint::{Rotation, Setpoint, Translation};
 use omni_control::{Command, CommandResult, FlightController};
 use omni_model::Wrench;
 
-use crate::geo::Origin;
+use crate::geo::{Origin, PositionError};
 use crate::text::statustext;
 
 /// SET_ATTITUDE_TARGET's extension field thrust_body (float[3] at byte 39),
@@ -64,19 +64,41 @@ pub struct Offboard {
     rotation: Option<(Rotation, f64)>,
     yaw: Option<(f64, f64)>,
     yaw_rate: Option<(f64, f64)>,
+    /// When a refusal of each kind was last told, s.
+    told: Vec<(&'static str, f64)>,
 }
 
-/// Passes a setpoint to the controller; a refusal becomes a STATUSTEXT.
-fn give<const N: usize>(fc: &mut FlightController<N>, sp: Setpoint) -> Vec<MavMessage> {
-    match fc.command(Command::Offboard(sp)) {
-        CommandResult::Accepted => vec![],
-        CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
-            vec![statustext(true, &format!("setpoint refused: {why}"))]
-        }
-    }
-}
+/// At most one refusal text this often, s.
+pub const REFUSAL_TELL_S: f64 = 1.0;
 
 impl Offboard {
+    /// A refusal's STATUSTEXT, at most once per [`REFUSAL_TELL_S`] (setpoints
+    /// stream at tens of hertz).
+    /// Throttled per kind of message refused ("position target", ...).
+    fn refuse(&mut self, t: f64, kind: &'static str, why: &str) -> Vec<MavMessage> {
+        match self.told.iter_mut().find(|(k, _)| *k == kind) {
+            Some((_, at)) if t - *at < REFUSAL_TELL_S => return vec![],
+            Some((_, at)) => *at = t,
+            None => self.told.push((kind, t)),
+        }
+        vec![statustext(true, &format!("{kind} refused: {why}"))]
+    }
+
+    /// Passes a setpoint to the controller; a refusal becomes a STATUSTEXT.
+    fn give<const N: usize>(
+        &mut self,
+        fc: &mut FlightController<N>,
+        sp: Setpoint,
+        t: f64,
+    ) -> Vec<MavMessage> {
+        match fc.command(Command::Offboard(sp)) {
+            CommandResult::Accepted => vec![],
+            CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
+                self.refuse(t, "setpoint", &why)
+            }
+        }
+    }
+
     /// The fresh parts combined: a streamed attitude wins, else the yaw of
     /// a position target, else hold.
     fn combine<const N: usize>(&mut self, fc: &mut FlightController<N>, t: f64) -> Vec<MavMessage> {
@@ -96,13 +118,11 @@ impl Offboard {
                 })
             })
             .unwrap_or(Rotation::Hold);
-        give(
-            fc,
-            Setpoint::Pose {
-                translation,
-                rotation,
-            },
-        )
+        let sp = Setpoint::Pose {
+            translation,
+            rotation,
+        };
+        self.give(fc, sp, t)
     }
 
     /// SET_POSITION_TARGET_LOCAL_NED in the frames PX4 takes: LOCAL_NED;
@@ -122,12 +142,7 @@ impl Offboard {
             MAV_FRAME_LOCAL_OFFSET_NED => (false, true),
             MAV_FRAME_BODY_NED => (true, false),
             MAV_FRAME_BODY_OFFSET_NED => (true, true),
-            _ => {
-                return vec![statustext(
-                    true,
-                    "position target refused: frame not LOCAL/BODY NED",
-                )]
-            }
+            _ => return self.refuse(t, "position target", "frame not LOCAL/BODY NED"),
         };
         let e = fc.estimate();
         let turn = |x: [f32; 3]| -> [f32; 3] {
@@ -162,20 +177,28 @@ impl Offboard {
         fc: &mut FlightController<N>,
         t: f64,
     ) -> Vec<MavMessage> {
-        let (lat, lon) = (f64::from(m.lat_int) * 1e-7, f64::from(m.lon_int) * 1e-7);
-        let ned = Origin::of(fc.params()).local(lat, lon, f64::from(m.alt));
-        let relative = matches!(
-            m.coordinate_frame,
-            MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+        use PositionTargetTypemask as M;
+        let origin = Origin::of(fc.params());
+        let at = (
+            f64::from(m.lat_int) * 1e-7,
+            f64::from(m.lon_int) * 1e-7,
+            f64::from(m.alt),
         );
-        let z = if relative {
-            fc.home().z - f64::from(m.alt)
-        } else {
-            ned.z
+        let ignored = M::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE;
+        // The frame always; the coordinates when the position is used.
+        let ned = match origin.local_in_frame(m.coordinate_frame, at, fc.home().z) {
+            Ok(ned) => ned,
+            Err(PositionError::Frame(f)) => {
+                return self.refuse(t, "position target", &format!("frame {}", f as u8))
+            }
+            Err(_) if m.type_mask.intersects(ignored) => Vector3::repeat(f64::NAN),
+            Err(e) => return self.refuse(t, "position target", &e.to_string()),
         };
         let target = PositionTarget {
             mask: m.type_mask,
-            position: [ned.x as f32, ned.y as f32, z as f32],
+            position: [ned.x as f32, ned.y as f32, ned.z as f32],
             velocity: [m.vx, m.vy, m.vz],
             acceleration: [m.afx, m.afy, m.afz],
             yaw: m.yaw,
@@ -217,7 +240,7 @@ impl Offboard {
         .chain(yaw_rate_set.then_some(p.yaw_rate))
         .collect();
         if !finite(&used) {
-            return vec![statustext(true, "position target refused: not finite")];
+            return self.refuse(t, "position target", "not finite");
         }
         let or_zero = |on: bool, x: [f32; 3]| if on { v3(x) } else { Vector3::zeros() };
         let translation = if pos_set {
@@ -278,19 +301,13 @@ impl Offboard {
             || (force_used && (!finite(&thrust) || thrust.iter().any(|f| f.abs() > 1.0)))
             || (thrust_used && (!m.thrust.is_finite() || m.thrust.abs() > 1.0))
         {
-            return vec![statustext(
-                true,
-                "attitude target refused: not finite or out of range",
-            )];
+            return self.refuse(t, "attitude target", "not finite or out of range");
         }
         let rotation = if att_used {
             let [w, x, y, z] = m.q.map(f64::from);
             let q = nalgebra::Quaternion::new(w, x, y, z);
             if (q.norm() - 1.0).abs() > 0.05 {
-                return vec![statustext(
-                    true,
-                    "attitude target refused: quaternion not unit",
-                )];
+                return self.refuse(t, "attitude target", "quaternion not unit");
             }
             Rotation::Attitude(UnitQuaternion::from_quaternion(q))
         } else if rates_used {
@@ -308,29 +325,29 @@ impl Offboard {
         }
         self.combine(fc, t)
     }
-}
 
-/// SET_ACTUATOR_CONTROL_TARGET group 0: `[tx, ty, tz, fx, fy, fz]` in -1..1
-/// of OFF_T_MAX and OFF_F_MAX, an open-loop body wrench.
-pub fn actuator_control<const N: usize>(
-    m: &SET_ACTUATOR_CONTROL_TARGET_DATA,
-    fc: &mut FlightController<N>,
-) -> Vec<MavMessage> {
-    if m.group_mlx != 0 || !finite(&m.controls) || m.controls[..6].iter().any(|c| c.abs() > 1.0) {
-        return vec![statustext(
-            true,
-            "actuator control refused: group 0, values in -1..1",
-        )];
+    /// SET_ACTUATOR_CONTROL_TARGET group 0: `[tx, ty, tz, fx, fy, fz]` in -1..1
+    /// of OFF_T_MAX and OFF_F_MAX, an open-loop body wrench.
+    pub fn actuator_control<const N: usize>(
+        &mut self,
+        m: &SET_ACTUATOR_CONTROL_TARGET_DATA,
+        fc: &mut FlightController<N>,
+        t: f64,
+    ) -> Vec<MavMessage> {
+        if m.group_mlx != 0 || !finite(&m.controls) || m.controls[..6].iter().any(|c| c.abs() > 1.0)
+        {
+            return self.refuse(t, "actuator control", "group 0, values in -1..1");
+        }
+        let (tmax, fmax) = (fc.params().get(OFF_T_MAX), fc.params().get(OFF_F_MAX));
+        let c = m.controls.map(f64::from);
+        let w = Wrench::new(
+            c[3] * fmax,
+            c[4] * fmax,
+            c[5] * fmax,
+            c[0] * tmax,
+            c[1] * tmax,
+            c[2] * tmax,
+        );
+        self.give(fc, Setpoint::Wrench(w), t)
     }
-    let (tmax, fmax) = (fc.params().get(OFF_T_MAX), fc.params().get(OFF_F_MAX));
-    let c = m.controls.map(f64::from);
-    let w = Wrench::new(
-        c[3] * fmax,
-        c[4] * fmax,
-        c[5] * fmax,
-        c[0] * tmax,
-        c[1] * tmax,
-        c[2] * tmax,
-    );
-    give(fc, Setpoint::Wrench(w))
 }

@@ -188,13 +188,16 @@ fn takeoff_altitude_is_amsl_and_modes_are_px4_custom_modes() {
     assert_eq!(b.tick.controller().mode(), Mode::Rtl);
     let manual = b.command(MAV_CMD_DO_SET_MODE, [base, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     assert_eq!(acks(&manual), [MavResult::MAV_RESULT_DENIED]);
-    // The legacy SET_MODE message too.
-    b.send(&MavMessage::SET_MODE(SET_MODE_DATA {
+    // The legacy SET_MODE message needs CUSTOM_MODE_ENABLED in base_mode,
+    // which no MavMode value holds (those arrive unparsed: see
+    // tests/test_robustness.py); without it, a text and no change.
+    let legacy = b.send(&MavMessage::SET_MODE(SET_MODE_DATA {
         custom_mode: 3 << 16,
         target_system: 1,
         base_mode: MavMode::MAV_MODE_PREFLIGHT,
     }));
-    assert_eq!(b.tick.controller().mode(), Mode::Hold);
+    assert!(texts(&legacy)[0].contains("lacks CUSTOM_MODE_ENABLED"));
+    assert_eq!(b.tick.controller().mode(), Mode::Rtl);
 }
 
 fn position_target(x: f32, y: f32, z: f32, yaw: Option<f32>) -> MavMessage {
@@ -285,7 +288,10 @@ fn offboard_position_and_yaw_targets_are_flown() {
     assert!((moved - forward).norm() < 0.01, "{moved}");
     let other = in_frame(0.0, 0.0, MavFrame::MAV_FRAME_BODY_FRD);
     assert!(texts(&b.send(&other))[0].contains("frame not LOCAL/BODY NED"));
+    // Refusals of a stream are told at most once a second.
     let nan = position_target(f32::NAN, 0.0, -2.0, None);
+    assert!(texts(&b.send(&nan)).is_empty());
+    b.fly(1.0, |_| {});
     assert!(texts(&b.send(&nan))[0].contains("not finite"));
 }
 
@@ -351,6 +357,7 @@ fn attitude_targets_with_a_body_force_and_direct_wrenches() {
         controls: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         ..wrench
     };
+    b.fly(1.0, |_| {});
     assert!(texts(&b.send(&MavMessage::SET_ACTUATOR_CONTROL_TARGET(too_big)))[0].contains("-1..1"));
 }
 
