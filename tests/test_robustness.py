@@ -183,3 +183,43 @@ def test_legacy_set_mode_with_px4_custom_modes(hover):
     sitl.mav.set_mode_send(1, MAV.MAV_MODE_FLAG_SAFETY_ARMED, (4 << 16) | (3 << 24))
     sitl.wait_text("lacks CUSTOM_MODE_ENABLED", after=start, timeout=5)
     assert sitl.mode() == "RTL"
+
+
+def test_a_host_stall_is_not_a_failsafe(start_sitl, take_off):
+    """The SITL stopped for 3 s (SIGSTOP: any host stall) then caught up
+    the 3 s of simulation in 40 ms, so a client that kept streaming was 3 s
+    stale at once: the vehicle failed safe to LOITER and landed. Past 0.1 s
+    behind, the pacing re-anchors: the offboard hold goes on, the stall is
+    counted in SYS_STATUS (errors_count4) and told once."""
+    import signal
+    import time
+    sitl = start_sitl(speed=1)
+    link = sitl.connect(timeout=5.0, verbose=False, log=True)
+    take_off(link)
+    here = link.position()
+    target = (here.x, here.y, here.z)
+    send = lambda _t: link.mav.set_position_target_local_ned_send(  # noqa: E731
+        0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, 0b110111111000, *target, 0, 0, 0, 0, 0, 0, 0, 0)
+    link.pump(sim=0.3, send=send, timeout=10)
+    assert link.set_mode("OFFBOARD", send=send) == MAV.MAV_RESULT_ACCEPTED
+    link.pump(sim=1.0, send=send, timeout=10)
+    before = link.sim_time()
+    sitl.proc.send_signal(signal.SIGSTOP)
+    try:
+        end = time.time() + 3.0
+        while time.time() < end:
+            send(0)  # the client goes on streaming
+            time.sleep(0.02)
+    finally:
+        sitl.proc.send_signal(signal.SIGCONT)
+    start = len(link.texts)
+    link.pump(sim=3.0, send=send, timeout=15)
+    told = [t for t in link.texts[start:] if "host stalled" in t]
+    assert len(told) == 1, link.texts[start:]
+    assert 2.5 < float(told[0].split()[2]) < 4.0, told
+    modes = {m for t, m, _ in link.heartbeats(before)}
+    assert modes == {"OFFBOARD"}, modes
+    status = link.state("SYS_STATUS")
+    assert status.errors_count4 == 1, status
+    pos = link.position()
+    assert math.dist((pos.x, pos.y, pos.z), target) < 0.05

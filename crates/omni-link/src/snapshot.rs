@@ -41,6 +41,8 @@ pub struct Vitals<const N: usize = 8> {
     pub late_ticks: u64,
     /// Longest wall time of one tick's work so far, s (SYS_STATUS errors_count3, in us).
     pub longest_tick: f64,
+    /// Host stalls so far: the pacing re-anchored (SYS_STATUS errors_count4).
+    pub stalls: u64,
 }
 
 impl<const N: usize> Vitals<N> {
@@ -60,6 +62,7 @@ impl<const N: usize> Vitals<N> {
             overruns: 0,
             late_ticks: 0,
             longest_tick: 0.0,
+            stalls: 0,
         }
     }
 }

@@ -99,6 +99,7 @@ impl Net {
             overruns: timing.overruns,
             late_ticks: timing.late,
             longest_tick: timing.longest,
+            stalls: timing.stalls,
         }
     }
 
@@ -238,7 +239,13 @@ impl<const N: usize> Shell<N> for Net {
         if steps.is_multiple_of(100) {
             let _ = self.flush();
         }
-        self.pacer.end(steps);
+        if let Some(late) = self.pacer.end(steps) {
+            let text = format!("host stalled {late:.2} s: pacing re-anchored");
+            eprintln!("omni-sitl: t = {:.3} s: {text}", steps as f64 * self.dt);
+            for k in 0..self.links.len() {
+                self.send(k, &omni_link::statustext(true, &text), None);
+            }
+        }
     }
 
     fn refused(&mut self, t: f64, text: String) {
@@ -318,11 +325,13 @@ fn summary<const N: usize>(net: &Net, tick: &Tick<N>) {
     let t = net.pacer.timing();
     let ticks = (tick.time() / net.dt).round() as u64;
     eprintln!(
-        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); frames dropped: {} for signing, {} other",
+        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} host stalls ({:.2} s); frames dropped: {} for signing, {} other",
         t.overruns,
         t.longest * 1e3,
         t.late,
         t.worst * 1e3,
+        t.stalls,
+        t.stalled,
         net.gw.dropped(),
         net.gw.dropped_frames()
     );

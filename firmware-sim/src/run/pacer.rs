@@ -3,12 +3,18 @@
 //! figures. A tick *overruns* when its work (wall time from its start to
 //! its end) takes longer than its slot; it is *late* when it ends after its
 //! slot for any reason, also when it started late (the OS or the host did
-//! not wake us in time).
+//! not wake us in time). A tick that ends more than [`STALL_S`] after its
+//! slot means the host stalled (SIGSTOP, a suspended VM, swapping): the
+//! pacing is re-anchored at now instead of sprinting to catch up, which
+//! would make every client's stream seconds stale at once.
 
 use std::time::{Duration, Instant};
 
 /// Share of a tick's slot of wall time that reading input may use (paced runs).
 pub const INPUT_SHARE: f64 = 0.3;
+
+/// Lateness past which the host stalled, s of wall time.
+pub const STALL_S: f64 = 0.1;
 
 /// The loop's figures so far.
 #[derive(Debug, Default, Clone, Copy)]
@@ -23,6 +29,10 @@ pub struct Timing {
     pub worst: f64,
     /// Share of wall time busy over the last window.
     pub load: f64,
+    /// Host stalls (ticks more than STALL_S late): the pacing re-anchored.
+    pub stalls: u64,
+    /// Wall time lost to them, s.
+    pub stalled: f64,
 }
 
 /// The wall clock of a run at `speed` times real time (infinite: unpaced).
@@ -72,10 +82,11 @@ impl Pacer {
     }
 
     /// Tick number `steps` (1-based) is done: figures, then sleep until
-    /// the end of its slot.
-    pub fn end(&mut self, steps: u64) {
+    /// the end of its slot. A host stall is returned (how late, s) once the
+    /// pacing is re-anchored.
+    pub fn end(&mut self, steps: u64) -> Option<f64> {
         if !self.paced() {
-            return;
+            return None;
         }
         let period = self.dt / self.speed;
         let deadline = steps as f64 * period;
@@ -97,8 +108,15 @@ impl Pacer {
             t.load = self.busy / (window as f64 * period);
             self.busy = 0.0;
         }
+        if late > STALL_S {
+            self.start += Duration::from_secs_f64(late);
+            t.stalls += 1;
+            t.stalled += late;
+            return Some(late);
+        }
         if late < 0.0 {
             std::thread::sleep(Duration::from_secs_f64(-late));
         }
+        None
     }
 }

@@ -45,6 +45,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         errors_count1: count(v.overruns),
         errors_count2: count(v.late_ticks),
         errors_count3: (v.longest_tick * 1e6).round().clamp(0.0, 65535.0) as u16,
+        errors_count4: count(v.stalls),
         voltage_battery: (v.voltage * 1000.0) as u16,
         current_battery: (v.current * 100.0) as i16,
         battery_remaining: (v.remaining * 100.0).round() as i8,
