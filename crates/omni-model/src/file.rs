@@ -81,9 +81,35 @@ impl<'de> Deserialize<'de> for Finite {
     }
 }
 
+/// Exactly `K` values: a longer or shorter array is refused where it
+/// stands (serde's fixed-size arrays would take the first `K` of a longer
+/// one and drop the rest without a word).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exactly<T, const K: usize>(pub [T; K]);
+
+impl<'de, T: Deserialize<'de>, const K: usize> Deserialize<'de> for Exactly<T, K> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<T>::deserialize(d)?;
+        let n = v.len();
+        v.try_into()
+            .map(Exactly)
+            .map_err(|_| D::Error::custom(format!("must hold {K} values, got {n}")))
+    }
+}
+
+impl<T, const K: usize> std::ops::Index<usize> for Exactly<T, K> {
+    type Output = T;
+    fn index(&self, i: usize) -> &T {
+        &self.0[i]
+    }
+}
+
+/// Three finite numbers, exactly.
+pub type Three = Exactly<Finite, 3>;
+
 /// Three finite numbers as a vector.
-pub fn vec3(v: [Finite; 3]) -> Vector3<f64> {
-    Vector3::new(v[0].0, v[1].0, v[2].0)
+pub fn vec3(v: Three) -> Vector3<f64> {
+    Vector3::new(v.0[0].0, v.0[1].0, v.0[2].0)
 }
 
 /// Deserialises TOML, reporting the field path and line of the first error.
@@ -161,9 +187,9 @@ struct RawPropeller {
     diameter: Finite,
     #[serde(default)]
     pitch: Option<Finite>,
-    rpm_range: [Finite; 2],
-    ct_range: [Finite; 2],
-    cp_range: [Finite; 2],
+    rpm_range: Exactly<Finite, 2>,
+    ct_range: Exactly<Finite, 2>,
+    cp_range: Exactly<Finite, 2>,
     #[serde(default)]
     reverse_ct_ratio: Option<Finite>,
 }
@@ -174,10 +200,10 @@ impl RawPropeller {
             name: name.into(),
             diameter: self.diameter.0,
             pitch: self.pitch.map_or(0.0, |p| p.0),
-            rpm_min: self.rpm_range[0].0,
-            rpm_max: self.rpm_range[1].0,
-            ct: [self.ct_range[0].0, self.ct_range[1].0],
-            cp: [self.cp_range[0].0, self.cp_range[1].0],
+            rpm_min: self.rpm_range.0[0].0,
+            rpm_max: self.rpm_range.0[1].0,
+            ct: self.ct_range.0.map(|c| c.0),
+            cp: self.cp_range.0.map(|c| c.0),
             reverse_ct_ratio: self.reverse_ct_ratio.map_or(1.0, |r| r.0),
         }
     }
@@ -186,8 +212,8 @@ impl RawPropeller {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRotor {
-    position: [Finite; 3],
-    axis: [Finite; 3],
+    position: Three,
+    axis: Three,
     spin: Spin,
     propeller: String,
     #[serde(default)]
@@ -202,7 +228,7 @@ struct RawVehicle {
     #[serde(default)]
     frame: Frame,
     mass: Finite,
-    inertia: [[Finite; 3]; 3],
+    inertia: Exactly<Three, 3>,
     motor_time_constant: Finite,
     #[serde(default)]
     rotor_inertia: Option<Finite>,
@@ -213,7 +239,7 @@ struct RawVehicle {
     #[serde(default)]
     drag_torque: Option<bool>,
     #[serde(default)]
-    centre_of_mass: Option<[Finite; 3]>,
+    centre_of_mass: Option<Three>,
     #[serde(default)]
     esc_band: Option<Finite>,
     #[serde(default)]
@@ -359,7 +385,7 @@ pub fn spec_from_toml(src: &str, origin: &str) -> Result<VehicleSpec, FileError>
             reversible: r.reversible.unwrap_or(true),
         });
     }
-    let j = Matrix3::from_fn(|r, c| raw.inertia[r][c].0);
+    let j = Matrix3::from_fn(|r, c| raw.inertia.0[r].0[c].0);
     let c = Matrix3::from_diagonal(&frame.map(Vector3::new(1.0, 1.0, 1.0)));
     Ok(VehicleSpec {
         name: raw.name.unwrap_or_else(|| "vehicle".into()),

@@ -42,6 +42,16 @@ pub enum PropellerError {
         /// Its value.
         value: f64,
     },
+    /// A value beyond what any propeller has.
+    #[error("`{field}` must be {bound}, got {value}")]
+    Unphysical {
+        /// The offending field.
+        field: &'static str,
+        /// What it must be.
+        bound: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// The speed range is empty or inverted.
     #[error("`rpm_range` must rise: got [{0}, {1}]")]
     BadRange(f64, f64),
@@ -74,6 +84,28 @@ impl Propeller {
         }
         if !(self.rpm_max > self.rpm_min) {
             return Err(PropellerError::BadRange(self.rpm_min, self.rpm_max));
+        }
+        let limits = [
+            ("diameter", self.diameter, 2.0, "at most 2 m"),
+            ("pitch", self.pitch, 2.0, "at most 2 m"),
+            ("rpm_range", self.rpm_max, 100_000.0, "at most 100000 rpm"),
+            ("ct_range", self.ct[0].max(self.ct[1]), 1.0, "below 1"),
+            ("cp_range", self.cp[0].max(self.cp[1]), 1.0, "below 1"),
+            (
+                "reverse_ct_ratio",
+                self.reverse_ct_ratio,
+                1.5,
+                "at most 1.5",
+            ),
+        ];
+        for (field, value, most, bound) in limits {
+            if value > most {
+                return Err(PropellerError::Unphysical {
+                    field,
+                    bound,
+                    value,
+                });
+            }
         }
         // T/k = (a + b n) n^2 on the range; dT/dn = 2 a n + 3 b n^2 > 0 there.
         let (a, b) = self.ct_line();

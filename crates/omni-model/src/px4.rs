@@ -154,6 +154,17 @@ fn vec3(v: [f64; 3]) -> String {
     format!("[{}, {}, {}]", fmt(v[0]), fmt(v[1]), fmt(v[2]))
 }
 
+/// A PX4 axis as a unit vector: PX4 uses only its direction (a zero one
+/// is kept, for the vehicle check to refuse).
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if n > 0.0 {
+        v.map(|x| x / n)
+    } else {
+        v
+    }
+}
+
 /// The vehicle file (TOML, body FRD) of PX4 rotors and the inputs.
 pub fn vehicle_toml(rotors: &[Px4Rotor], inputs: &Px4Inputs, source: &str) -> String {
     let rho = 1.225;
@@ -229,7 +240,7 @@ pub fn vehicle_toml(rotors: &[Px4Rotor], inputs: &Px4Inputs, source: &str) -> St
             s,
             "position = {}\naxis = {}",
             vec3(r.position),
-            vec3(r.axis)
+            vec3(unit(r.axis))
         );
         let _ = writeln!(
             s,

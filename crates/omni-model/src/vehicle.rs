@@ -133,8 +133,8 @@ pub enum ModelError {
         /// What was expected.
         why: String,
     },
-    /// A scalar that must be positive (or non-negative) is not.
-    #[error("must be {bound}, got {value}")]
+    /// A scalar outside its physical range.
+    #[error("must be {bound}, got {}", Num(*.value))]
     OutOfRange {
         /// Field path, e.g. `mass`.
         field: String,
@@ -149,11 +149,30 @@ pub enum ModelError {
     /// The inertia matrix is not positive definite.
     #[error("inertia is not positive definite")]
     InertiaNotPositiveDefinite,
-    /// A rotor axis has (near) zero length.
-    #[error("rotor {rotor} has an axis of zero length")]
-    ZeroAxis {
+    /// A rotor axis is not a unit vector (within [`AXIS_TOLERANCE`]).
+    #[error("rotor {rotor}'s axis has length {length}: give a unit vector (within 1 %)")]
+    AxisNotUnit {
         /// Rotor number, 1-based.
         rotor: usize,
+        /// Its length.
+        length: f64,
+    },
+    /// No rigid body has this inertia: a principal moment exceeds the sum
+    /// of the other two.
+    #[error("inertia's principal moments {moments:?} kg m^2 break the triangle inequality (each must be at most the sum of the other two)")]
+    InertiaNotPhysical {
+        /// The principal moments, kg m^2, ascending.
+        moments: [f64; 3],
+    },
+    /// Two rotors at (nearly) the same place.
+    #[error("rotors {a} and {b} are {distance:.4} m apart: at least {MIN_ROTOR_SPACING} m")]
+    SharedPosition {
+        /// The rotors, 1-based.
+        a: usize,
+        /// The other.
+        b: usize,
+        /// Their distance, m.
+        distance: f64,
     },
     /// A propeller's data is unusable.
     #[error("propeller `{name}`: {source}")]
@@ -176,6 +195,20 @@ pub enum ModelError {
     },
 }
 
+/// A number as a person reads it: plain, or in e-notation when huge or tiny.
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a != 0.0 && !(1e-4..1e6).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 impl ModelError {
     /// The vehicle-file field the error is about, as a path (`rotors[2].axis`).
     pub fn field(&self) -> String {
@@ -185,10 +218,13 @@ impl ModelError {
             ModelError::InertiaNotSymmetric | ModelError::InertiaNotPositiveDefinite => {
                 "inertia".into()
             }
-            ModelError::ZeroAxis { rotor } => format!("rotors[{}].axis", rotor - 1),
+            ModelError::AxisNotUnit { rotor, .. } => format!("rotors[{}].axis", rotor - 1),
+            ModelError::InertiaNotPhysical { .. } => "inertia".into(),
+            ModelError::SharedPosition { b, .. } => format!("rotors[{}].position", b - 1),
             ModelError::Propeller { name, source } => {
                 let leaf = match source {
-                    PropellerError::NotPositive { field, .. } => field,
+                    PropellerError::NotPositive { field, .. }
+                    | PropellerError::Unphysical { field, .. } => field,
                     PropellerError::BadRange(..) => "rpm_range",
                     PropellerError::NotMonotonic => "ct_range",
                 };
@@ -286,26 +322,60 @@ fn check(field: &str, value: f64, bound: &'static str, ok: bool) -> Result<(), M
     }
 }
 
-/// Mass, time constant, rotor inertia, air density, contact height.
+/// How far a rotor axis's length may be from 1 (it is then normalised).
+pub const AXIS_TOLERANCE: f64 = 0.01;
+/// Least distance between two rotors' centres, m.
+pub const MIN_ROTOR_SPACING: f64 = 0.01;
+/// Farthest a rotor may be from the centre of mass, m.
+pub const MAX_ARM: f64 = 10.0;
+/// Range of the inertia's principal moments, kg m^2.
+pub const INERTIA_RANGE: (f64, f64) = (1e-6, 1e4);
+
+/// Mass, time constant, rotor inertia, air density, contact height, the
+/// drives: each within a physical range (README, "Bad input").
 fn check_scalars(spec: &VehicleSpec) -> Result<(), ModelError> {
-    check("mass", spec.mass, "positive", spec.mass > 0.0)?;
+    let within = |field: &str, v: f64, lo: f64, hi: f64, bound: &'static str| {
+        check(field, v, bound, (lo..=hi).contains(&v))
+    };
+    within("mass", spec.mass, 0.01, 1000.0, "in [0.01, 1000] kg")?;
     let tau = spec.motor_time_constant;
-    check("motor_time_constant", tau, "positive", tau > 0.0)?;
+    within("motor_time_constant", tau, 1e-4, 1.0, "in [1e-4, 1] s")?;
     let ri = spec.rotor_inertia;
-    check("rotor_inertia", ri, "zero or positive", ri >= 0.0)?;
+    within("rotor_inertia", ri, 0.0, 0.1, "in [0, 0.1] kg m^2")?;
     let rho = spec.air_density;
-    check("air_density", rho, "positive", rho > 0.0)?;
+    within("air_density", rho, 0.1, 2.0, "in [0.1, 2] kg/m^3")?;
     let h = spec.contact_height;
-    check("contact_height", h, "zero or positive", h >= 0.0)?;
+    within("contact_height", h, 0.0, 5.0, "in [0, 5] m")?;
     let b = spec.esc.band;
     check("esc_band", b, "in [0, 0.5)", (0.0..0.5).contains(&b))?;
     let d = spec.esc.reversal_delay;
-    check(
-        "esc_reversal_delay",
-        d,
-        "in [0, 1] s",
-        (0.0..=1.0).contains(&d),
-    )
+    within("esc_reversal_delay", d, 0.0, 1.0, "in [0, 1] s")
+}
+
+/// The principal moments of a symmetric inertia: each in
+/// [`INERTIA_RANGE`], and each at most the sum of the other two.
+fn check_moments(j: &Matrix3<f64>) -> Result<(), ModelError> {
+    let mut m: Vec<f64> = j.symmetric_eigenvalues().iter().copied().collect();
+    m.sort_by(f64::total_cmp);
+    let moments = [m[0], m[1], m[2]];
+    let (lo, hi) = INERTIA_RANGE;
+    if !(moments[0] >= lo && moments[2] <= hi) {
+        let bad = if moments[0] < lo {
+            moments[0]
+        } else {
+            moments[2]
+        };
+        return check(
+            "inertia",
+            bad,
+            "principal moments in [1e-6, 1e4] kg m^2",
+            false,
+        );
+    }
+    if moments[2] > (moments[0] + moments[1]) * (1.0 + 1e-9) {
+        return Err(ModelError::InertiaNotPhysical { moments });
+    }
+    Ok(())
 }
 
 /// The inverse of a symmetric, positive definite inertia.
@@ -313,6 +383,10 @@ fn inverse_inertia(j: &Matrix3<f64>) -> Result<Matrix3<f64>, ModelError> {
     if (j - j.transpose()).abs().max() > 1e-12 * j.abs().max().max(1e-300) {
         return Err(ModelError::InertiaNotSymmetric);
     }
+    if j.cholesky().is_none() {
+        return Err(ModelError::InertiaNotPositiveDefinite);
+    }
+    check_moments(j)?;
     j.cholesky()
         .filter(|c| c.l().diagonal().iter().all(|d| *d > 0.0))
         .map(|c| c.inverse())
@@ -331,8 +405,29 @@ fn check_rotors<const N: usize>(spec: &VehicleSpec) -> Result<[Rotor; N], ModelE
     let mut rotors = Vec::with_capacity(N);
     for (i, r) in spec.rotors.iter().enumerate() {
         let norm = r.axis.norm();
-        if !(norm > 1e-9) {
-            return Err(ModelError::ZeroAxis { rotor: i + 1 });
+        if !((norm - 1.0).abs() <= AXIS_TOLERANCE) {
+            return Err(ModelError::AxisNotUnit {
+                rotor: i + 1,
+                length: norm,
+            });
+        }
+        let arm = r.position.norm();
+        let field = format!("rotors[{i}].position");
+        check(
+            &field,
+            arm,
+            "within 10 m of the centre of mass",
+            arm <= MAX_ARM,
+        )?;
+        for (k, other) in spec.rotors[..i].iter().enumerate() {
+            let distance = (other.position - r.position).norm();
+            if distance < MIN_ROTOR_SPACING {
+                return Err(ModelError::SharedPosition {
+                    a: k + 1,
+                    b: i + 1,
+                    distance,
+                });
+            }
         }
         r.propeller
             .validate()

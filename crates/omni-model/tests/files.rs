@@ -90,9 +90,100 @@ fn zero_axis_is_refused_with_its_rotor_and_line() {
     assert_eq!(field, "rotors[3].axis");
     assert_eq!(line, Some(at));
     assert!(
-        message.contains("rotor 4") && message.contains("zero length"),
+        message.contains("rotor 4") && message.contains("length 0"),
         "{message}"
     );
+}
+
+/// Each edit (find, replacement, nth) is refused: (field, message part).
+const UNPHYSICAL: &[(&str, &str, usize, &str, &str)] = &[
+    ("mass =", "mass = 1e154", 1, "mass", "[0.01, 1000] kg"),
+    ("mass =", "mass = 0.0", 1, "mass", "[0.01, 1000] kg"),
+    (
+        "rotor_inertia =",
+        "rotor_inertia = 1e300",
+        1,
+        "rotor_inertia",
+        "0.1] kg m^2, got 1e300",
+    ),
+    (
+        "motor_time_constant =",
+        "motor_time_constant = 10.0",
+        1,
+        "motor_time_constant",
+        "[1e-4, 1] s",
+    ),
+    (
+        "position =",
+        "position = [0.186667, 0.186667, 0.186667, 99.0]",
+        2,
+        "rotors[1].position",
+        "3 values, got 4",
+    ),
+    (
+        "axis =",
+        "axis = [0.0, 0.0, 2.0]",
+        1,
+        "rotors[0].axis",
+        "length 2",
+    ),
+    (
+        "axis =",
+        "axis = [0.0, 0.0]",
+        1,
+        "rotors[0].axis",
+        "3 values, got 2",
+    ),
+    (
+        "position =",
+        "position = [0.186667, 0.186667, 0.186667]",
+        2,
+        "rotors[1].position",
+        "rotors 1 and 2",
+    ),
+    (
+        "position =",
+        "position = [20.0, 0.0, 0.0]",
+        1,
+        "rotors[0].position",
+        "within 10 m",
+    ),
+    // Principal moments 0.1, 0.1, 0.8: no rigid body.
+    (
+        "inertia =",
+        "inertia = [[0.1, 0.0, 0.0],",
+        1,
+        "inertia",
+        "triangle inequality",
+    ),
+];
+
+#[test]
+fn physically_impossible_values_are_refused_with_field_and_line() {
+    for &(find, replace, nth, field, part) in UNPHYSICAL {
+        let (mut src, at) = edited(find, replace, nth);
+        if find == "inertia =" {
+            src = src.replacen("[0.0, 0.8, 0.0]", "[0.0, 0.1, 0.0]", 1);
+        }
+        let (f, line, message) = fails(&src);
+        assert_eq!(f, field, "{replace}: {message}");
+        assert!(message.contains(part), "{replace}: {message}");
+        if !field.contains("rotors[1].position") || part.contains("values") {
+            assert_eq!(line, Some(at), "{replace}");
+        }
+    }
+}
+
+#[test]
+fn a_four_by_four_inertia_is_refused() {
+    let src = Vehicle::paper_default_toml().replacen(
+        "inertia = [[0.8, 0.0, 0.0],",
+        "inertia = [[0.8, 0.0, 0.0, 0.0],",
+        1,
+    );
+    let (field, _, message) = fails(&src);
+    assert_eq!(field, "inertia[0]");
+    assert!(message.contains("3 values, got 4"), "{message}");
 }
 
 #[test]

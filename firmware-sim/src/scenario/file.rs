@@ -8,6 +8,7 @@ use omni_control::params::Params;
 use omni_control::setpoint::{Rotation, Setpoint, Translation};
 use omni_control::Command;
 use omni_model::file::{parse_toml, vec3};
+use omni_model::file::{Exactly, Three};
 use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, VehicleFile, Wrench, GRAVITY};
 use omni_plant::sensors::SensorConfig;
 use omni_plant::{ExternalWrench, Plant, PlantConfig, State};
@@ -19,7 +20,7 @@ use super::{Actuation, Event, EventKind, Scenario, Stage, StageKind};
 #[serde(deny_unknown_fields)]
 struct RawOverrides {
     mass: Option<Finite>,
-    inertia: Option<[[Finite; 3]; 3]>,
+    inertia: Option<Exactly<Three, 3>>,
     motor_time_constant: Option<Finite>,
     rotor_inertia: Option<Finite>,
     contact_height: Option<Finite>,
@@ -31,29 +32,29 @@ struct RawOverrides {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawInitial {
-    position: Option<[Finite; 3]>,
-    attitude: Option<[Finite; 3]>,
-    velocity: Option<[Finite; 3]>,
-    rates: Option<[Finite; 3]>,
+    position: Option<Three>,
+    attitude: Option<Three>,
+    velocity: Option<Three>,
+    rates: Option<Three>,
 }
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawWrench {
     #[serde(default)]
-    force: Option<[Finite; 3]>,
+    force: Option<Three>,
     #[serde(default)]
-    torque: Option<[Finite; 3]>,
+    torque: Option<Three>,
 }
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawSetpoint {
-    position: Option<[Finite; 3]>,
-    velocity: Option<[Finite; 3]>,
-    force: Option<[Finite; 3]>,
-    attitude: Option<[Finite; 3]>,
-    rates: Option<[Finite; 3]>,
+    position: Option<Three>,
+    velocity: Option<Three>,
+    force: Option<Three>,
+    attitude: Option<Three>,
+    rates: Option<Three>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -140,7 +141,7 @@ struct RawScenario {
     params: std::collections::BTreeMap<String, Finite>,
 }
 
-fn triple(v: Option<[Finite; 3]>) -> Vector3<f64> {
+fn triple(v: Option<Three>) -> Vector3<f64> {
     v.map_or_else(Vector3::zeros, vec3)
 }
 
