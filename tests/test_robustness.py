@@ -223,3 +223,79 @@ def test_a_host_stall_is_not_a_failsafe(start_sitl, take_off):
     assert status.errors_count4 == 1, status
     pos = link.position()
     assert math.dist((pos.x, pos.y, pos.z), target) < 0.05
+
+
+LONG = '[[stages]]\nduration = 100000.0\ncommand = "wait"\n'
+
+
+def csv_complete(path):
+    """Rows of a CSV that ends with a whole line; the last row's t."""
+    text = path.read_text()
+    assert text.endswith("\n"), text[-200:]
+    rows = text.splitlines()
+    assert rows[0].startswith("t,") and len(rows) > 2
+    return len(rows) - 1, float(rows[-1].split(",")[0])
+
+
+def test_sigint_and_sigterm_end_runs_cleanly(binary, tmp_path):
+    """`run --out` lost the unflushed tail of its CSV on SIGTERM (it ended at
+    2.43 s of 3.0 s): Ctrl-C and SIGTERM now end `sim` and `run` as their
+    end would, files flushed and closed, the summary printed, exit 0."""
+    import signal
+    import subprocess
+    import time
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(LONG)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        runs = {
+            "sim": [binary, "sim", "--out", tmp_path / "sim.csv", scenario],
+            "run": [binary, "run", "--no-default-links", "--link", f"udp://127.0.0.1:{omnigcs.sitl.free_port()}",
+                    "--speed", "5", "--out", tmp_path / "run.csv", "--tlog", tmp_path / "run.tlog"],
+        }
+        for name, argv in runs.items():
+            p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            time.sleep(1.5)
+            p.send_signal(sig)
+            out, err = p.communicate(timeout=20)
+            assert p.returncode == 0, (name, sig, err)
+            assert "stopped by a signal" in out + err, (name, out, err)
+            rows, last_t = csv_complete(tmp_path / f"{name}.csv")
+            assert last_t > 1.0, (name, last_t)
+            if name == "run":
+                assert "ticks;" in err, err
+                assert (tmp_path / "run.tlog").stat().st_size > 1000
+
+
+def test_a_write_error_stops_the_run_at_once_naming_the_file(binary, tmp_path):
+    """`--record /dev/full` (or any output) ran to the end and reported only
+    at exit, without the file's name: a write error stops `sim` and `run` at
+    once, exit 1, naming the file."""
+    import subprocess
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(LONG)
+    cases = [
+        [binary, "sim", "--out", "/dev/full", scenario],
+        [binary, "run", "--no-default-links", "--speed", "inf", "--duration", "100000", "--out", "/dev/full"],
+        [binary, "run", "--no-default-links", "--link", f"udp://127.0.0.1:{omnigcs.sitl.free_port()}", "--speed",
+         "inf", "--duration", "100000", "--tlog", "/dev/full"],
+    ]
+    for argv in cases:
+        p = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+        assert p.returncode == 1, (argv, p.stderr)
+        assert "cannot write /dev/full" in p.stderr, (argv, p.stderr)
+
+
+def test_bad_numbers_on_the_command_line_are_refused(binary):
+    """`alloc --weights 1e308,...` printed NaN thrusts; `run --duration nan`
+    and `--duration=-1` were accepted and exited 0 at once."""
+    import subprocess
+    cases = [
+        (["alloc", "--wrench", "0,0,-29.43,0,0,0", "--weights", "1e308,1,1,1,1,1"], "weights must be in"),
+        (["alloc", "--wrench", "1e308,0,-29.43,0,0,0"], "within 1e6"),
+        (["run", "--no-default-links", "--duration", "nan"], "--duration must be"),
+        (["run", "--no-default-links", "--duration=-1"], "--duration must be"),
+    ]
+    for args, why in cases:
+        p = subprocess.run([binary, *args], capture_output=True, text=True, timeout=30)
+        assert p.returncode != 0 and why in p.stderr, (args, p.returncode, p.stderr, p.stdout)
+        assert "nan" not in p.stdout.lower(), p.stdout

@@ -10,4 +10,5 @@ pub mod plot;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod signals;
 pub mod sweep;

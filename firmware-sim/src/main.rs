@@ -1,6 +1,5 @@
 //! `omni-sitl`: the octorotor SITL's command line.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -197,6 +196,7 @@ fn unsupported(what: &std::path::Path, n: usize) -> anyhow::Error {
 }
 
 fn main() -> std::process::ExitCode {
+    firmware_sim::signals::install();
     match run(Cli::parse().command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -372,11 +372,8 @@ fn alloc<const N: usize>(
 
 fn sim<const N: usize>(path: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {
     let scenario = Scenario::<N>::from_file(path)?;
-    let file =
-        std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "{}", scenario::csv_header(N))?;
-    let mut result = Ok(());
+    let mut w = firmware_sim::run::recorder::Output::create(out)?;
+    w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
     let mut stage_ends = Vec::new();
     let mut end = 0;
     for s in &scenario.stages {
@@ -384,19 +381,29 @@ fn sim<const N: usize>(path: &std::path::Path, out: &std::path::Path) -> anyhow:
         stage_ends.push(end as f64 * scenario.plant.dt);
     }
     let mut summary = Vec::new();
-    let outcome = scenario::run(&scenario, |row| {
-        if result.is_ok() {
-            result = writeln!(w, "{}", row.csv());
-        }
-        if stage_ends
-            .iter()
-            .any(|t| (t - row.t).abs() < 0.5 * scenario.plant.dt)
-        {
-            summary.push(*row);
-        }
-    });
-    result?;
-    w.flush()?;
+    // A write error stops the run at once (a full disk is not filled on).
+    let stop = std::rc::Rc::new(std::cell::Cell::new(false));
+    let outcome = scenario::run_until(
+        &scenario,
+        |row| {
+            w.write_all(format!("{}\n", row.csv()).as_bytes());
+            stop.set(w.failed());
+            if stage_ends
+                .iter()
+                .any(|t| (t - row.t).abs() < 0.5 * scenario.plant.dt)
+            {
+                summary.push(*row);
+            }
+        },
+        stop.clone(),
+    );
+    w.finish()?;
+    if let Some(t) = outcome.diverged {
+        anyhow::bail!("the simulation diverged at t = {t:.3} s (state not finite)");
+    }
+    if firmware_sim::signals::stop_requested() {
+        println!("stopped by a signal at t = {:.3} s", outcome.tick.time());
+    }
     for (t, text) in &outcome.events {
         println!("  [{t:7.3} s] {text}");
     }

@@ -76,14 +76,22 @@ pub struct Allocation<const N: usize = 8> {
     pub solved: bool,
 }
 
+/// The weights an allocation takes (their squares stay far from overflow).
+pub const WEIGHT_RANGE: (f64, f64) = (1e-6, 1e6);
+
+/// Largest demanded force or torque component, N or N m (far beyond any
+/// rotor; larger ones overflow the QP's squares).
+pub const MAX_DEMAND: f64 = 1e6;
+
 /// Why an allocation was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AllocError {
-    /// The demand has a NaN or infinite component.
-    #[error("the demanded wrench is not finite: {0:?}")]
+    /// The demand has a NaN or infinite component, or one beyond
+    /// [`MAX_DEMAND`].
+    #[error("the demanded wrench must be finite and within 1e6 N / N m, got {0:?}")]
     NonFinite([f64; 6]),
-    /// A weight is not positive and finite.
-    #[error("allocation weights must be positive and finite, got {0:?}")]
+    /// A weight outside [`WEIGHT_RANGE`].
+    #[error("allocation weights must be in [1e-6, 1e6], got {0:?}")]
     BadWeights([f64; 6]),
     /// The solver failed and no exact optimum was found.
     #[error("the QP solver failed: {0}")]
@@ -282,7 +290,11 @@ impl<const N: usize> Allocator<N> {
 
     /// Sets the per-axis weights (all positive and finite).
     pub fn set_weights(&mut self, weights: Weights) -> Result<(), AllocError> {
-        if !weights.iter().all(|w| *w > 0.0 && w.is_finite()) {
+        // Squared errors of 1e308-weighted newtons overflow to NaN.
+        if !weights
+            .iter()
+            .all(|w| (WEIGHT_RANGE.0..=WEIGHT_RANGE.1).contains(w))
+        {
             return Err(AllocError::BadWeights(weights.into()));
         }
         self.weights = weights;
@@ -437,7 +449,7 @@ impl<const N: usize> Allocator<N> {
 
     /// Allocates a demanded body wrench (FRD, N and N m).
     pub fn allocate(&mut self, demand: &Wrench) -> Result<Allocation<N>, AllocError> {
-        if !demand.iter().all(|v| v.is_finite()) {
+        if !demand.iter().all(|v| v.abs() <= MAX_DEMAND) {
             return Err(AllocError::NonFinite((*demand).into()));
         }
         // What the fixed rotors give is given: the rest allocate the remainder.

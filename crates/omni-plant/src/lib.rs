@@ -79,7 +79,8 @@ impl<const N: usize> State<N> {
         }
     }
 
-    fn is_finite(&self) -> bool {
+    /// Whether every number of the state is finite.
+    pub fn is_finite(&self) -> bool {
         self.pack()
             .iter()
             .chain(self.rotor_speeds.iter())

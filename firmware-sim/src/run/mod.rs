@@ -13,12 +13,13 @@ pub mod pacer;
 pub mod param_store;
 pub mod recorder;
 
-use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use anyhow::Context;
+use std::cell::Cell;
+use std::rc::Rc;
+
 use mavlink::common::{MavCmd, MavMessage, MavResult};
 use omni_control::Event as FcEvent;
 use omni_link::{Gateway, Request, Vitals};
@@ -81,6 +82,10 @@ struct Net {
     step: u64,
     /// Receive buffer (kept between ticks: no allocation per tick).
     buf: Vec<u8>,
+    /// Set to end the run before the next tick (the trajectory's write failed).
+    stop: Rc<Cell<bool>>,
+    /// When the plant's state turned non-finite, s.
+    diverged: Option<f64>,
 }
 
 impl Net {
@@ -139,7 +144,9 @@ impl Net {
                 link: link as u8,
                 bytes: bytes.to_vec(),
             };
-            let _ = recorder::write_input(w, &rec);
+            let mut bytes = Vec::with_capacity(rec.bytes.len() + 19);
+            let _ = recorder::write_input(&mut bytes, &rec); // into memory
+            w.write_all(&bytes);
         }
         let v = self.vitals(tick, self.step as f64 * self.dt);
         let got = self
@@ -195,21 +202,24 @@ impl Net {
         }
     }
 
-    fn flush(&mut self) -> std::io::Result<()> {
-        for w in [self.tlog.as_mut(), self.record.as_mut()]
+    /// The logs, for flushing and checking.
+    fn logs(&mut self) -> impl Iterator<Item = &mut recorder::Output> {
+        [self.tlog.as_mut(), self.record.as_mut()]
             .into_iter()
             .flatten()
-        {
-            w.flush()?;
-        }
-        Ok(())
+    }
+
+    /// Whether the run must end before the next tick: a signal, a failed
+    /// write (of a log, or of the trajectory: `stop`).
+    fn must_stop(&mut self) -> bool {
+        self.stop.get() || crate::signals::stop_requested() || self.logs().any(|w| w.failed())
     }
 }
 
 impl<const N: usize> Shell<N> for Net {
     fn before(&mut self, step: u64, tick: &mut Tick<N>) -> bool {
         self.step = step;
-        if self.stop_at.is_some_and(|s| step >= s) {
+        if self.stop_at.is_some_and(|s| step >= s) || self.must_stop() {
             return false;
         }
         let until = self.pacer.begin();
@@ -237,7 +247,7 @@ impl<const N: usize> Shell<N> for Net {
         self.telemetry(tick, said, steps);
         // Flush the logs ten times a second, so that a killed SITL loses little.
         if steps.is_multiple_of(100) {
-            let _ = self.flush();
+            self.logs().for_each(|w| w.flush());
         }
         if let Some(late) = self.pacer.end(steps) {
             let text = format!("host stalled {late:.2} s: pacing re-anchored");
@@ -251,12 +261,25 @@ impl<const N: usize> Shell<N> for Net {
     fn refused(&mut self, t: f64, text: String) {
         eprintln!("omni-sitl: t = {t:.3} s: {text}");
     }
+
+    fn diverged(&mut self, t: f64) {
+        self.diverged = Some(t);
+        let text = omni_link::statustext(true, "simulation diverged: SITL stopped");
+        for k in 0..self.links.len() {
+            self.send(k, &text, None);
+        }
+    }
 }
 
 /// Runs the SITL until the scenario or the duration ends (or forever).
 pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     if !(cfg.speed > 0.0) {
         anyhow::bail!("--speed must be a positive number, got {}", cfg.speed);
+    }
+    if let Some(d) = cfg.duration {
+        if !(d > 0.0 && d.is_finite()) {
+            anyhow::bail!("--duration must be a positive number of seconds, got {d}");
+        }
     }
     let mut scenario = cfg.scenario;
     let replaying = cfg.replay.is_some();
@@ -274,8 +297,9 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     };
     let mut out = recorder::create(&cfg.out)?;
     if let Some(w) = out.as_mut() {
-        writeln!(w, "{}", scenario::csv_header(N))?;
+        w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
     }
+    let stop = Rc::new(Cell::new(false));
     let mut net = Net {
         links,
         reading: RoundRobin::default(),
@@ -291,12 +315,14 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         boot_warnings: warning.into_iter().collect(),
         step: 0,
         buf: vec![0u8; 65536],
+        stop: stop.clone(),
+        diverged: None,
     };
-    let mut out_err = None;
     let mut write_row = |row: &Row<N>| {
         if let Some(w) = out.as_mut() {
-            if let Err(e) = writeln!(w, "{}", row.csv()) {
-                out_err.get_or_insert(e);
+            w.write_all(format!("{}\n", row.csv()).as_bytes());
+            if w.failed() {
+                stop.set(true);
             }
         }
     };
@@ -306,14 +332,20 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         None
     };
     let tick = scenario::fly(&scenario, sink, &mut net);
-    if let Some(e) = out_err {
-        return Err(e).context("cannot write the trajectory CSV");
+    // Every output flushed and checked, whatever ended the run.
+    let mut written = out.as_mut().map_or(Ok(()), |w| w.finish());
+    for w in net.logs() {
+        written = written.and(w.finish());
     }
-    if let Some(mut w) = out {
-        w.flush().context("cannot write the trajectory CSV")?;
+    if crate::signals::stop_requested() {
+        eprintln!("omni-sitl: stopped by a signal at t = {:.3} s", tick.time());
     }
-    net.flush().context("cannot write a log")?;
     summary(&net, &tick);
+    written?;
+    if let Some(t) = net.diverged {
+        anyhow::bail!("the simulation diverged at t = {t:.3} s (state not finite)");
+    }
+
     Ok(())
 }
 

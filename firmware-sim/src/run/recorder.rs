@@ -69,27 +69,68 @@ pub fn read_inputs(path: &Path) -> anyhow::Result<Vec<Input>> {
     Ok(out)
 }
 
-/// A buffered output file, or none.
-pub type Sink = Option<BufWriter<std::fs::File>>;
+/// A buffered output file that keeps its first write error: the run
+/// stops at once on it (`failed`), and `finish` names the file.
+pub struct Output {
+    path: PathBuf,
+    w: BufWriter<std::fs::File>,
+    error: Option<std::io::Error>,
+}
+
+impl Output {
+    /// Creates the file.
+    pub fn create(path: &Path) -> anyhow::Result<Output> {
+        let f = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Output {
+            path: path.to_path_buf(),
+            w: BufWriter::new(f),
+            error: None,
+        })
+    }
+
+    /// Writes, unless an earlier write failed.
+    pub fn write_all(&mut self, bytes: &[u8]) {
+        if self.error.is_none() {
+            self.error = self.w.write_all(bytes).err();
+        }
+    }
+
+    /// Flushes the buffer to the file, unless a write failed.
+    pub fn flush(&mut self) {
+        if self.error.is_none() {
+            self.error = self.w.flush().err();
+        }
+    }
+
+    /// Whether a write failed.
+    pub fn failed(&self) -> bool {
+        self.error.is_some()
+    }
+
+    /// Flushes; the first write error, naming the file.
+    pub fn finish(&mut self) -> anyhow::Result<()> {
+        self.flush();
+        match self.error.take() {
+            Some(e) => Err(e).with_context(|| format!("cannot write {}", self.path.display())),
+            None => Ok(()),
+        }
+    }
+}
+
+/// An output file, or none.
+pub type Sink = Option<Output>;
 
 /// Creates the file if a path is given.
 pub fn create(path: &Option<PathBuf>) -> anyhow::Result<Sink> {
-    path.as_ref()
-        .map(|p| {
-            std::fs::File::create(p)
-                .map(BufWriter::new)
-                .with_context(|| format!("cannot create {}", p.display()))
-        })
-        .transpose()
+    path.as_deref().map(Output::create).transpose()
 }
 
 /// One frame into a tlog, stamped with the wall clock (us).
 pub fn tlog_write(tlog: &mut Sink, unix_us: u64, bytes: &[u8]) {
     if let Some(w) = tlog {
-        // A failing log must not stop the flight; the error shows at the end.
-        let _ = w
-            .write_all(&unix_us.to_be_bytes())
-            .and_then(|_| w.write_all(bytes));
+        w.write_all(&unix_us.to_be_bytes());
+        w.write_all(bytes);
     }
 }
 

@@ -141,6 +141,12 @@ struct RawScenario {
     params: std::collections::BTreeMap<String, Finite>,
 }
 
+/// The plant's step, s: the controller runs at it, and is tuned for 1 kHz.
+pub const DT_RANGE: (f64, f64) = (1e-4, 5e-3);
+
+/// What a setpoint may ask (`Setpoint::refusal`).
+const SETPOINT_RANGE: &str = "position within 10 km, speed 100 m/s, rates 50 rad/s, force 10 kN";
+
 fn triple(v: Option<Three>) -> Vector3<f64> {
     v.map_or_else(Vector3::zeros, vec3)
 }
@@ -156,6 +162,38 @@ struct Src<'a> {
 impl Src<'_> {
     fn err(&self, field: &str, msg: String) -> FileError {
         FileError::at(self.origin, self.src, field, msg)
+    }
+
+    /// A number inside its physical range (README, "Bad input").
+    fn within(
+        &self,
+        field: &str,
+        v: f64,
+        (lo, hi): (f64, f64),
+        unit: &str,
+    ) -> Result<(), FileError> {
+        if (lo..=hi).contains(&v) {
+            return Ok(());
+        }
+        Err(self.err(field, format!("must be in [{lo}, {hi}] {unit}, got {v:e}")))
+    }
+
+    /// A vector no longer than `max`.
+    fn at_most(
+        &self,
+        field: &str,
+        v: Option<Three>,
+        max: f64,
+        unit: &str,
+    ) -> Result<(), FileError> {
+        let n = v.map_or(0.0, |v| vec3(v).norm());
+        if n <= max {
+            return Ok(());
+        }
+        Err(self.err(
+            field,
+            format!("must be at most {max} {unit} long, got {n:e}"),
+        ))
     }
 
     /// A time as a whole number of steps.
@@ -224,6 +262,9 @@ impl Src<'_> {
         vehicle: &Vehicle<N>,
         plant: PlantConfig,
     ) -> Result<State<N>, FileError> {
+        self.at_most("initial.position", i.position, 1e4, "m")?;
+        self.at_most("initial.velocity", i.velocity, 100.0, "m/s")?;
+        self.at_most("initial.rates", i.rates, 50.0, "rad/s")?;
         let frame = self.frame;
         let [r, p, y] = {
             let a = triple(i.attitude);
@@ -263,11 +304,18 @@ impl Src<'_> {
         }
         let frame = self.frame;
         let kind = if let Some(w) = &s.wrench {
+            self.at_most(&field("wrench.force"), w.force, 1e4, "N")?;
+            self.at_most(&field("wrench.torque"), w.torque, 1e4, "N m")?;
             let f = frame.map(triple(w.force));
             let t = frame.map(triple(w.torque));
             StageKind::Wrench(Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z))
         } else if let Some(sp) = &s.setpoint {
-            StageKind::Setpoint(self.setpoint(sp, &field("setpoint"))?)
+            let setpoint = self.setpoint(sp, &field("setpoint"))?;
+            if let Some(why) = setpoint.refusal() {
+                let msg = format!("{why}: {SETPOINT_RANGE}");
+                return Err(self.err(&field("setpoint"), msg));
+            }
+            StageKind::Setpoint(setpoint)
         } else {
             command(s)
         };
@@ -319,9 +367,12 @@ impl Src<'_> {
             }
         };
         let kinds = [
-            e.disturbance
-                .as_ref()
-                .map(|d| Ok(EventKind::Disturbance(self.disturbance(d)))),
+            e.disturbance.as_ref().map(|d| {
+                let at = format!("events[{k}].disturbance");
+                self.at_most(&format!("{at}.force"), d.wrench.force, 1e4, "N")?;
+                self.at_most(&format!("{at}.torque"), d.wrench.torque, 1e4, "N m")?;
+                Ok(EventKind::Disturbance(self.disturbance(d)))
+            }),
             e.rotor_failure
                 .map(|n| rotor("rotor_failure", n).map(EventKind::RotorFailure)),
             e.rotor_repair
@@ -421,17 +472,22 @@ impl<const N: usize> Scenario<N> {
             frame: raw.frame,
             dt,
         };
+        s.within(
+            "dt",
+            dt,
+            DT_RANGE,
+            "s (the controller runs at the plant's step)",
+        )?;
         let vehicle = s.vehicle::<N>(&raw, dir)?;
-        if !(dt > 0.0) {
-            return Err(s.err("dt", format!("must be positive, got {dt}")));
-        }
         let log_every = s.steps("log_interval", raw.log_interval.map_or(0.01, |l| l.0))?;
         if log_every == 0 {
             return Err(s.err("log_interval", "must be at least one step".into()));
         }
+        let gravity = raw.gravity.map_or(GRAVITY, |g| g.0);
+        s.within("gravity", gravity, (0.0, 30.0), "m/s^2")?;
         let plant = PlantConfig {
             dt,
-            gravity: raw.gravity.map_or(GRAVITY, |g| g.0),
+            gravity,
             ground: true,
         };
         let initial = s.initial(&raw.initial, &vehicle, plant)?;
@@ -442,6 +498,11 @@ impl<const N: usize> Scenario<N> {
         let stages = stages.collect::<Result<Vec<_>, _>>()?;
         let events = raw.events.iter().enumerate().map(|(k, e)| s.event(k, e, N));
         let mut events = events.collect::<Result<Vec<_>, _>>()?;
+        let end: u64 = stages.iter().map(|st| st.steps).sum();
+        if let Some(k) = events.iter().position(|e| e.step > end) {
+            let msg = format!("is after the scenario's end, {} s", end as f64 * dt);
+            return Err(s.err(&format!("events[{k}].t"), msg));
+        }
         events.sort_by_key(|e| e.step);
         let seed = raw.seed.unwrap_or(1);
         let sensors = match raw.sensors {

@@ -93,6 +93,8 @@ pub struct Outcome<const N: usize = 8> {
     pub tick: Tick<N>,
     /// Time-stamped events: the controller's messages and refused commands.
     pub events: Vec<(f64, String)>,
+    /// When the state turned non-finite and the run stopped, s.
+    pub diverged: Option<f64>,
 }
 
 /// What runs around the core's ticks: the network, the clock, a log. The
@@ -106,18 +108,25 @@ pub trait Shell<const N: usize> {
     fn after(&mut self, tick: &Tick<N>, events: &[FcEvent]);
     /// A scenario command was refused: time, s, and why.
     fn refused(&mut self, t: f64, text: String);
+    /// The plant's state turned non-finite at time `t`, s: the run ends.
+    fn diverged(&mut self, t: f64);
 }
 
-/// The headless shell: no inputs, keeps every event.
+/// The headless shell: no inputs, keeps every event; ends the run when
+/// `stop` is set (a write error of the caller's) or on SIGINT/SIGTERM.
 #[derive(Debug, Default)]
 pub struct Headless {
     /// Time-stamped events and refusals, s.
     pub events: Vec<(f64, String)>,
+    /// Set to end the run before the next tick.
+    pub stop: std::rc::Rc<std::cell::Cell<bool>>,
+    /// When the state turned non-finite, s.
+    pub diverged: Option<f64>,
 }
 
 impl<const N: usize> Shell<N> for Headless {
     fn before(&mut self, _: u64, _: &mut Tick<N>) -> bool {
-        true
+        !self.stop.get() && !crate::signals::stop_requested()
     }
     fn after(&mut self, _: &Tick<N>, events: &[FcEvent]) {
         self.events
@@ -125,6 +134,10 @@ impl<const N: usize> Shell<N> for Headless {
     }
     fn refused(&mut self, t: f64, text: String) {
         self.events.push((t, text));
+    }
+
+    fn diverged(&mut self, t: f64) {
+        self.diverged = Some(t);
     }
 }
 
@@ -146,12 +159,26 @@ fn give<const N: usize>(
 
 /// Flies a scenario headless: [`fly`] with the [`Headless`] shell.
 pub fn run<const N: usize>(scenario: &Scenario<N>, sink: impl FnMut(&Row<N>)) -> Outcome<N> {
-    let mut shell = Headless::default();
+    run_until(scenario, sink, Default::default())
+}
+
+/// [`run`], ended early when `stop` is set (by the sink, say on a write
+/// error) or by SIGINT/SIGTERM.
+pub fn run_until<const N: usize>(
+    scenario: &Scenario<N>,
+    sink: impl FnMut(&Row<N>),
+    stop: std::rc::Rc<std::cell::Cell<bool>>,
+) -> Outcome<N> {
+    let mut shell = Headless {
+        stop,
+        ..Headless::default()
+    };
     let mut sink = sink;
     let tick = fly(scenario, Some(&mut sink), &mut shell);
     Outcome {
         tick,
         events: shell.events,
+        diverged: shell.diverged,
     }
 }
 
@@ -314,6 +341,10 @@ pub fn fly<const N: usize>(
                 return tick;
             }
             tick.step(d.open_loop.as_ref());
+            if !tick.plant().state().is_finite() {
+                shell.diverged(tick.time());
+                return tick;
+            }
             let said = tick.take_events();
             shell.after(&tick, &said);
             step += 1;

@@ -1,6 +1,6 @@
 //! Parameter files: `NAME = value` lines, `#` comments. A bad file is
-//! reported with its line and changes nothing; saving writes a temporary
-//! file and renames it over the old one.
+//! reported with its line and changes nothing (a name set twice too);
+//! saving writes a temporary file of its own and renames it over the old one.
 
 use std::path::Path;
 
@@ -25,6 +25,7 @@ impl Params {
     pub fn apply_text(&mut self, src: &str, origin: &str) -> Result<usize, ParamError> {
         let mut staged = self.clone();
         let mut count = 0;
+        let mut seen: Vec<(String, usize)> = Vec::new();
         for (n, raw) in src.lines().enumerate() {
             let line = raw.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
@@ -43,6 +44,12 @@ impl Params {
                 .parse()
                 .map_err(|_| bad(format!("`{name}`: `{value}` is not a number")))?;
             staged.set_named(name, v).map_err(|e| bad(e.to_string()))?;
+            if let Some((_, first)) = seen.iter().find(|(s, _)| s == name) {
+                return Err(bad(format!(
+                    "`{name}` is set again (first on line {first})"
+                )));
+            }
+            seen.push((name.to_string(), n + 1));
             count += 1;
         }
         *self = staged;
@@ -61,11 +68,36 @@ impl Params {
         use std::io::Write;
         let io =
             |e: std::io::Error| ParamError::Io(format!("cannot write {}: {e}", path.display()));
-        let tmp = path.with_extension("tmp");
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
-        file.write_all(self.to_text().as_bytes()).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        let (tmp, mut file) = temporary_beside(path).map_err(io)?;
+        let written = file
+            .write_all(self.to_text().as_bytes())
+            .and_then(|_| file.sync_all())
+            .and_then(|_| std::fs::rename(&tmp, path));
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        written.map_err(io)
+    }
+}
+
+/// A new file beside `path` that no one else uses: `.NAME.PID-K.tmp`,
+/// created exclusively (never an existing file, whatever its name).
+fn temporary_beside(path: &Path) -> std::io::Result<(std::path::PathBuf, std::fs::File)> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "params".into(), |n| n.to_string_lossy());
+    let mut k = 0u32;
+    loop {
+        let tmp = path.with_file_name(format!(".{name}.{}-{k}.tmp", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 1000 => k += 1,
+            Err(e) => return Err(e),
+        }
     }
 }
 
@@ -147,6 +179,34 @@ mod tests {
         assert_eq!(r.load(&path).unwrap(), SPECS.len());
         assert_eq!(r.get(MIS_TAKEOFF_ALT), 3.5);
         assert!(!path.with_extension("tmp").exists());
+        // An unrelated params.tmp beside it is left alone; a target named
+        // x.tmp is written by rename, not in place.
+        let unrelated = dir.join("params.tmp");
+        std::fs::write(&unrelated, "mine").unwrap();
+        q.save(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&unrelated).unwrap(), "mine");
+        let tmp_target = dir.join("x.tmp");
+        q.save(&tmp_target).unwrap();
+        assert_eq!(r.load(&tmp_target).unwrap(), SPECS.len());
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(left.len(), 3, "no temporary left: {left:?}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_name_set_twice_is_refused_with_both_lines() {
+        let mut p = Params::default();
+        let err = p
+            .apply_text("POS_KP = 3\n# x\nPOS_KP = 4\n", "p.txt")
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "p.txt, line 3: `POS_KP` is set again (first on line 1)"
+        );
+        assert_eq!(p, Params::default());
     }
 }

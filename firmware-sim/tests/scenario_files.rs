@@ -1,0 +1,78 @@
+//! Bad scenario files are refused at load with the field (and its line),
+//! never run to garbage: each case here was accepted before (dt = 10 s ran
+//! to 6.9e38 N with exit 0, a four-number attitude was read as roll, pitch,
+//! yaw, an out-of-range setpoint was refused 5,000 times at run time, an
+//! event after the end was ignored).
+
+use firmware_sim::scenario::Scenario;
+use omni_model::FileError;
+
+const BASE: &str = "[initial]\nposition = [0.0, 0.0, -2.25]\n";
+
+/// (TOML after BASE, field at fault, part of the message).
+const BAD: &[(&str, &str, &str)] = &[
+    (
+        "dt = 10.0\n[[stages]]\nduration = 10.0\ncommand = \"wait\"\n",
+        "dt",
+        "in [0.0001, 0.005] s",
+    ),
+    (
+        "dt = 0.05\n[[stages]]\nduration = 1.0\ncommand = \"wait\"\n",
+        "dt",
+        "in [0.0001, 0.005] s",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\nsetpoint = { attitude = [0.1, 0.2, 0.3, 0.4] }\n",
+        "stages[0].setpoint.attitude",
+        "3 values, got 4",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\nsetpoint = { position = [1e6, 0.0, -2.0] }\n",
+        "stages[0].setpoint",
+        "out of range",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\ncommand = \"wait\"\n[[events]]\nt = 2.0\nrotor_failure = 1\n",
+        "events[0].t",
+        "after the scenario's end",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\ncommand = \"wait\"\n[[events]]\nt = 0.5\ndisturbance = { frame = \"world\", force = [1e300, 0.0, 0.0] }\n",
+        "events[0].disturbance.force",
+        "at most 10000 N",
+    ),
+    (
+        "gravity = -9.8\n[[stages]]\nduration = 1.0\ncommand = \"wait\"\n",
+        "gravity",
+        "in [0, 30]",
+    ),
+];
+
+#[test]
+fn bad_scenarios_are_refused_with_the_field() {
+    for (rest, field, part) in BAD {
+        let src = format!("{rest}{BASE}");
+        match Scenario::<8>::from_toml(&src, "bad.toml", None) {
+            Err(FileError::Field {
+                field: f, message, ..
+            }) => {
+                assert_eq!(&f, field, "{rest}: {message}");
+                assert!(message.contains(part), "{rest}: {message}");
+            }
+            Err(e) => panic!("{rest}: {e}"),
+            Ok(_) => panic!("{rest}: accepted"),
+        }
+    }
+}
+
+#[test]
+fn an_initial_velocity_of_1e300_is_refused() {
+    let src = "[initial]\nposition = [0.0, 0.0, -2.25]\nvelocity = [1e300, 0.0, 0.0]\n\
+               [[stages]]\nduration = 1.0\ncommand = \"wait\"\n";
+    let Err(FileError::Field { field, line, .. }) = Scenario::<8>::from_toml(src, "v.toml", None)
+    else {
+        panic!("accepted")
+    };
+    assert_eq!(field, "initial.velocity");
+    assert_eq!(line, Some(3));
+}
