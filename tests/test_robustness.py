@@ -299,3 +299,46 @@ def test_bad_numbers_on_the_command_line_are_refused(binary):
         p = subprocess.run([binary, *args], capture_output=True, text=True, timeout=30)
         assert p.returncode != 0 and why in p.stderr, (args, p.returncode, p.stderr, p.stdout)
         assert "nan" not in p.stdout.lower(), p.stdout
+
+
+def test_long_texts_arrive_whole_in_chunks_and_acks_name_their_sender(sitl):
+    """STATUSTEXT was cut at 50 characters; MAVLink 2 chunks longer texts
+    with `id` and `chunk_seq`. A refusal of 70-odd characters arrives
+    whole (omnigcs joins the chunks, as QGroundControl does), its chunks
+    numbered 0, 1 under one nonzero id. COMMAND_ACK names its sender in
+    target_system/target_component, as PX4's do."""
+    lat, lon = units.HOME_LAT * 1e-7, units.HOME_LON * 1e-7
+    start = len(sitl.log)
+    bad = [ms.item(0, MAV.MAV_CMD_NAV_WAYPOINT, x=lat, y=200.0, z=3.0)]
+    assert ms.upload(sitl, bad) == MAV.MAV_MISSION_INVALID_PARAM6_Y
+    text = sitl.wait_text("mission refused", timeout=5)
+    assert text == "mission refused: item 0: bad longitude or y (MAV_MISSION_INVALID_PARAM6_Y)", text
+    chunks = [m for _, m in sitl.logged("STATUSTEXT", after=start) if m.id != 0]
+    assert [c.chunk_seq for c in chunks] == [0, 1] and len({c.id for c in chunks}) == 1, chunks
+    ack_start = len(sitl.log)
+    sitl.command_long(MAV.MAV_CMD_REQUEST_MESSAGE, 242)  # HOME_POSITION
+    sitl.command_long(43001, 0)  # a command id the dialect does not know
+    acks = [m for _, m in sitl.logged("COMMAND_ACK", after=ack_start)]
+    assert len(acks) == 2 and all((a.target_system, a.target_component) == (255, 190) for a in acks), acks
+
+
+def test_geofence_and_rally_lists_do_not_touch_the_mission(sitl):
+    """The mission protocol's other lists (mission_type FENCE, RALLY) were
+    taken for the mission: QGroundControl's empty fence upload cleared it.
+    They are answered as empty lists of their own type; uploads of items
+    are refused (not kept yet), and the mission stays."""
+    points = ms.waypoint_mission([(0.0, 0.0, 3.0), (2.0, 0.0, 3.0)])
+    assert ms.upload(sitl, points) == MAV.MAV_MISSION_ACCEPTED
+    fence, rally = MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY
+    sitl.mav.mission_count_send(1, 1, 0, fence)
+    ack = sitl.recv("MISSION_ACK", 5)
+    assert (ack.type, ack.mission_type) == (MAV.MAV_MISSION_ACCEPTED, fence)
+    sitl.mav.mission_request_list_send(1, 1, rally)
+    count = sitl.recv("MISSION_COUNT", 5)
+    assert (count.count, count.mission_type) == (0, rally)
+    sitl.mav.mission_count_send(1, 1, 3, fence)
+    ack = sitl.recv("MISSION_ACK", 5)
+    assert (ack.type, ack.mission_type) == (MAV.MAV_MISSION_UNSUPPORTED, fence)
+    sitl.mav.mission_clear_all_send(1, 1, rally)
+    assert sitl.recv("MISSION_ACK", 5).mission_type == rally
+    assert len(ms.download(sitl)) == len(points), "the mission stays"

@@ -29,6 +29,8 @@ pub struct Cmd {
     pub int_pos: Option<(i32, i32, f32)>,
     /// COMMAND_INT's frame (COMMAND_LONG: none; its altitudes are AMSL).
     pub frame: Option<MavFrame>,
+    /// The sender (system, component): the ack's target.
+    pub from: (u8, u8),
 }
 
 /// What a command comes to.
@@ -90,7 +92,7 @@ impl Gateway {
             }
             MAV_CMD_DO_SET_HOME => set_home(c, fc).into(),
             MAV_CMD_DO_CHANGE_SPEED => change_speed(&c.p, fc).into(),
-            MAV_CMD_PREFLIGHT_STORAGE => self.storage(link, &c.p, fc),
+            MAV_CMD_PREFLIGHT_STORAGE => self.storage(link, c, fc),
             _ => Outcome::Unsupported,
         };
         let (result, why) = match outcome {
@@ -102,9 +104,9 @@ impl Gateway {
                 (MavResult::MAV_RESULT_TEMPORARILY_REJECTED, Some(why))
             }
         };
-        let mut out = vec![command_ack(c.id, result)];
+        let mut out = vec![command_ack(c.id, result, c.from)];
         out.extend(extra);
-        out.extend(why.map(|w| statustext(true, &w)));
+        out.extend(why.iter().flat_map(|w| statustext(true, w)));
         out
     }
 
@@ -167,9 +169,10 @@ impl Gateway {
     fn storage<const N: usize>(
         &mut self,
         link: usize,
-        p: &[f32; 7],
+        c: &Cmd,
         fc: &FlightController<N>,
     ) -> Outcome {
+        let p = &c.p;
         if fc.armed() {
             // As PX4: not in flight (a reset would change the gains).
             return Denied("parameter storage refused while armed".into()).into();
@@ -183,7 +186,11 @@ impl Gateway {
         }
         // The shell owns the file; it answers.
         let action = p[0] as u8;
-        self.requests.push(Request::Storage { link, action });
+        self.requests.push(Request::Storage {
+            link,
+            action,
+            to: c.from,
+        });
         Outcome::Deferred
     }
 
@@ -231,7 +238,7 @@ fn takeoff<const N: usize>(
     });
     if result == Accepted && above_home < minimum {
         let text = format!("Using minimum takeoff altitude: {minimum:.2} m");
-        extra.push(statustext(false, &text));
+        extra.extend(statustext(false, &text));
     }
     result
 }

@@ -47,7 +47,7 @@ pub enum Piece {
     Refused(Verdict, &'static str),
     /// An authentic frame of a message the dialect knows but cannot read
     /// (an enum or flag value it has no name for): its id and payload.
-    Unparsed(u32, Vec<u8>),
+    Unparsed(u32, Vec<u8>, (u8, u8)),
 }
 
 /// What came of a datagram's frames.
@@ -89,7 +89,8 @@ pub fn cut(datagram: &[u8], signer: Option<&mut Signer>, unix_us: u64) -> Cut {
         let Ok(msg) = MavMessage::parse(MavlinkVersion::V2, raw.message_id(), raw.payload()) else {
             // Its CRC passed with the extra of a known id.
             out.pieces.push(if authentic {
-                Piece::Unparsed(raw.message_id(), raw.payload().to_vec())
+                let from = (raw.system_id(), raw.component_id());
+                Piece::Unparsed(raw.message_id(), raw.payload().to_vec(), from)
             } else {
                 Piece::Refused(verdict, "unreadable frame")
             });

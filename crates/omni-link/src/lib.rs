@@ -59,6 +59,8 @@ pub enum Request {
         link: usize,
         /// 0 read the file, 1 write it, 2 reset to defaults.
         action: u8,
+        /// The sender (system, component), the ack's target.
+        to: (u8, u8),
     },
 }
 
@@ -188,7 +190,7 @@ impl Gateway {
                     if v.t - state.refusal_told >= REFUSAL_TELL_S {
                         state.refusal_told = v.t;
                         let why = format!("{verdict:?} {name} dropped: signing");
-                        out.replies.push(statustext(true, &why));
+                        out.replies.extend(statustext(true, &why));
                     }
                 }
                 Piece::Frame(f) => {
@@ -200,16 +202,16 @@ impl Gateway {
                     let replies = self.dispatch(link, &f.from, &f.msg, &f.payload, fc, v);
                     out.replies.extend(replies);
                 }
-                Piece::Unparsed(id, payload) => {
+                Piece::Unparsed(id, payload, from) => {
                     out.authentic = true;
                     fc.command(Command::LinkAlive);
-                    match unparsed::answer(id, &payload) {
+                    match unparsed::answer(id, &payload, from) {
                         Answer::Ack(ack) => out.frames.push(self.encode(link, &ack, unix_us)),
                         Answer::Text(why) => {
                             let state = &mut self.links[link];
                             if v.t - state.unreadable_told >= unparsed::UNREADABLE_TELL_S {
                                 state.unreadable_told = v.t;
-                                out.replies.push(statustext(true, &why));
+                                out.replies.extend(statustext(true, &why));
                             }
                         }
                         Answer::SetMode { base, custom } => {
@@ -233,6 +235,11 @@ impl Gateway {
         fc: &mut FlightController<N>,
         v: &Vitals<N>,
     ) -> Vec<MavMessage> {
+        if mavlink::Message::target_system_id(msg).is_some_and(for_our_system) {
+            if let Some(out) = mission::other_list(msg, from.into()) {
+                return out;
+            }
+        }
         use MavMessage as M;
         let t = v.t;
         match msg {
@@ -245,6 +252,7 @@ impl Gateway {
                     p,
                     int_pos: None,
                     frame: None,
+                    from: (from.system_id, from.component_id),
                 };
                 self.command(link, &cmd, fc, v)
             }
@@ -257,6 +265,7 @@ impl Gateway {
                     p,
                     int_pos: Some((c.x, c.y, c.z)),
                     frame: Some(c.frame),
+                    from: (from.system_id, from.component_id),
                 };
                 self.command(link, &cmd, fc, v)
             }
@@ -331,6 +340,7 @@ impl Gateway {
             M::TIMESYNC(s) if s.tc1 == 0 => vec![M::TIMESYNC(TIMESYNC_DATA {
                 tc1: (v.t * 1e9) as i64,
                 ts1: s.ts1,
+                ..Default::default()
             })],
             _ => vec![],
         }
@@ -383,10 +393,7 @@ fn set_mode<const N: usize>(
 ) -> Vec<MavMessage> {
     const CUSTOM_MODE_ENABLED: u8 = 1;
     if base_mode & CUSTOM_MODE_ENABLED == 0 {
-        return vec![statustext(
-            true,
-            "mode refused: base_mode lacks CUSTOM_MODE_ENABLED",
-        )];
+        return statustext(true, "mode refused: base_mode lacks CUSTOM_MODE_ENABLED");
     }
     let (main, sub) = ((custom_mode >> 16) & 0xff, (custom_mode >> 24) & 0xff);
     let why = match mode_from_px4(main, sub) {
@@ -397,5 +404,5 @@ fn set_mode<const N: usize>(
         },
         Err(why) => why,
     };
-    vec![statustext(true, &format!("mode refused: {why}"))]
+    statustext(true, &format!("mode refused: {why}"))
 }

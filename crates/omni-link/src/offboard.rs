@@ -81,7 +81,7 @@ impl Offboard {
             Some((_, at)) => *at = t,
             None => self.told.push((kind, t)),
         }
-        vec![statustext(true, &format!("{kind} refused: {why}"))]
+        statustext(true, &format!("{kind} refused: {why}"))
     }
 
     /// Passes a setpoint to the controller; a refusal becomes a STATUSTEXT.

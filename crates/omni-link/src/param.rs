@@ -68,14 +68,11 @@ pub fn read(m: &PARAM_REQUEST_READ_DATA, p: &Params) -> Vec<MavMessage> {
         Some(i) => vec![param_value(p, i)],
         // PX4 sends nothing; the PARAM_ERROR of the newer parameter
         // protocol is not in this dialect: a text says why.
-        None if m.param_index >= 0 => vec![statustext(
+        None if m.param_index >= 0 => statustext(
             true,
             &format!("no parameter {}: 0 to {}", m.param_index, SPECS.len() - 1),
-        )],
-        None => vec![statustext(
-            true,
-            &format!("no parameter {}", name(&m.param_id)),
-        )],
+        ),
+        None => statustext(true, &format!("no parameter {}", name(&m.param_id))),
     }
 }
 
@@ -83,7 +80,7 @@ pub fn read(m: &PARAM_REQUEST_READ_DATA, p: &Params) -> Vec<MavMessage> {
 pub fn set<const N: usize>(m: &PARAM_SET_DATA, fc: &mut FlightController<N>) -> Vec<MavMessage> {
     let name = name(&m.param_id);
     let Some(i) = Params::index(&name) else {
-        return vec![statustext(true, &format!("no parameter {name}"))];
+        return statustext(true, &format!("no parameter {name}"));
     };
     let value = match SPECS[i].ty {
         ParamType::Int => f64::from(m.param_value.to_bits() as i32),
@@ -91,7 +88,7 @@ pub fn set<const N: usize>(m: &PARAM_SET_DATA, fc: &mut FlightController<N>) -> 
     };
     let mut out = Vec::new();
     if let Err(e) = fc.set_param(&name, value) {
-        out.push(statustext(true, &format!("parameter refused: {e}")));
+        out.extend(statustext(true, &format!("parameter refused: {e}")));
     }
     out.push(param_value(fc.params(), i));
     out
@@ -139,7 +136,7 @@ mod tests {
         assert_eq!((out.len(), value(&out[0]).param_value), (1, 50.0));
         let out = set(&set_kp(f32::NAN), &mut fc);
         assert!(matches!(out[0], MavMessage::STATUSTEXT(_)));
-        assert_eq!(value(&out[1]).param_value, 50.0, "unchanged");
+        assert_eq!(value(out.last().unwrap()).param_value, 50.0, "unchanged");
         assert_eq!(fc.params().get(POS_KP), 50.0);
         let by_name = PARAM_REQUEST_READ_DATA {
             param_index: -1,

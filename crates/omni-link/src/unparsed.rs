@@ -25,6 +25,8 @@ pub struct RawAck {
     pub command: u16,
     /// The result.
     pub result: MavResult,
+    /// The sender of the command (system, component).
+    pub to: (u8, u8),
 }
 
 impl Message for RawAck {
@@ -42,8 +44,11 @@ impl Message for RawAck {
     }
     fn ser(&self, _: MavlinkVersion, bytes: &mut [u8]) -> usize {
         let c = self.command.to_le_bytes();
-        let payload = [c[0], c[1], self.result as u8];
-        bytes[..3].copy_from_slice(&payload);
+        // command, result, progress, result_param2 (i32), target_system,
+        // target_component.
+        let (s, k) = self.to;
+        let payload = [c[0], c[1], self.result as u8, 0, 0, 0, 0, 0, s, k];
+        bytes[..payload.len()].copy_from_slice(&payload);
         // MAVLink 2 sends a payload without its trailing zeros (one kept).
         payload.iter().rposition(|b| *b != 0).map_or(1, |i| i + 1)
     }
@@ -88,8 +93,8 @@ fn padded(payload: &[u8]) -> [u8; 64] {
     p
 }
 
-/// What to answer to message `id` with this payload.
-pub fn answer(id: u32, payload: &[u8]) -> Answer {
+/// What to answer to message `id` with this payload from `from`.
+pub fn answer(id: u32, payload: &[u8], from: (u8, u8)) -> Answer {
     let p = padded(payload);
     // COMMAND_LONG, COMMAND_INT: command at 28, targets at 30, 31; the
     // position targets: type_mask at 48, targets at 50, 51, frame at 52;
@@ -99,6 +104,7 @@ pub fn answer(id: u32, payload: &[u8]) -> Answer {
         COMMAND_LONG_DATA::ID | COMMAND_INT_DATA::ID if to_us(30) => Answer::Ack(RawAck {
             command: u16::from_le_bytes([p[28], p[29]]),
             result: MavResult::MAV_RESULT_UNSUPPORTED,
+            to: from,
         }),
         SET_POSITION_TARGET_LOCAL_NED_DATA::ID | SET_POSITION_TARGET_GLOBAL_INT_DATA::ID
             if to_us(50) =>
@@ -133,22 +139,25 @@ mod tests {
         let mut cmd = [0u8; 33];
         cmd[28..30].copy_from_slice(&43001u16.to_le_bytes());
         cmd[30] = 1;
-        let Answer::Ack(a) = answer(COMMAND_LONG_DATA::ID, &cmd) else {
+        let Answer::Ack(a) = answer(COMMAND_LONG_DATA::ID, &cmd, (255, 190)) else {
             panic!()
         };
         assert_eq!(a.command, 43001);
         cmd[30] = 9;
-        assert_eq!(answer(COMMAND_LONG_DATA::ID, &cmd), Answer::Nothing);
+        assert_eq!(
+            answer(COMMAND_LONG_DATA::ID, &cmd, (255, 190)),
+            Answer::Nothing
+        );
         let mut target = [0u8; 53];
         target[48..50].copy_from_slice(&0xf000u16.to_le_bytes());
         assert_eq!(
-            answer(SET_POSITION_TARGET_LOCAL_NED_DATA::ID, &target),
+            answer(SET_POSITION_TARGET_LOCAL_NED_DATA::ID, &target, (255, 190)),
             Answer::Text("position target refused: type_mask 0xf000".into())
         );
         target[48..50].copy_from_slice(&0u16.to_le_bytes());
         target[52] = 99;
         assert_eq!(
-            answer(SET_POSITION_TARGET_GLOBAL_INT_DATA::ID, &target),
+            answer(SET_POSITION_TARGET_GLOBAL_INT_DATA::ID, &target, (255, 190)),
             Answer::Text("position target refused: frame 99".into())
         );
     }

@@ -102,6 +102,7 @@ fn the_raw_ack_is_the_dialects_command_ack_for_known_ids() {
     let ack = omni_link::RawAck {
         command: 400,
         result: MavResult::MAV_RESULT_UNSUPPORTED,
+        to: (255, 190),
     };
     let mut bytes = [0u8; 255];
     let n = ack.ser(MavlinkVersion::V2, &mut bytes);
@@ -111,4 +112,5 @@ fn the_raw_ack_is_the_dialects_command_ack_for_known_ids() {
     };
     assert_eq!(a.command as u16, 400);
     assert_eq!(a.result, MavResult::MAV_RESULT_UNSUPPORTED);
+    assert_eq!((a.target_system, a.target_component), (255, 190));
 }

@@ -153,7 +153,11 @@ fn each_command_gets_one_ack_first_and_a_refusal_says_why() {
     );
     assert_eq!(
         b.gw.take_requests(),
-        [Request::Storage { link: 0, action: 0 }]
+        [Request::Storage {
+            link: 0,
+            action: 0,
+            to: (255, 190)
+        }]
     );
     let interval = b.command(
         MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -385,6 +389,7 @@ fn count(n: u16) -> MavMessage {
         count: n,
         target_system: 1,
         target_component: 1,
+        ..Default::default()
     })
 }
 
@@ -426,6 +431,7 @@ fn a_mission_uploads_with_retries_and_downloads_as_sent() {
         MISSION_REQUEST_LIST_DATA {
             target_system: 1,
             target_component: 1,
+            ..Default::default()
         },
     ));
     assert!(
@@ -435,6 +441,7 @@ fn a_mission_uploads_with_retries_and_downloads_as_sent() {
         seq: 1,
         target_system: 1,
         target_component: 1,
+        ..Default::default()
     }));
     match &back[0] {
         MavMessage::MISSION_ITEM_INT(it) => {
@@ -446,6 +453,7 @@ fn a_mission_uploads_with_retries_and_downloads_as_sent() {
         seq: 1,
         target_system: 1,
         target_component: 1,
+        ..Default::default()
     }));
     assert!(matches!(&float[0], MavMessage::MISSION_ITEM(it) if (it.x - 3.0).abs() < 1e-6));
     // An upload never finished is given up after five retries.

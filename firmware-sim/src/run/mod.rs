@@ -164,7 +164,9 @@ impl Net {
         }
         if first {
             for w in self.boot_warnings.clone() {
-                self.send(link, &omni_link::statustext(true, &w), from);
+                for m in omni_link::statustext(true, &w) {
+                    self.send(link, &m, from);
+                }
             }
         }
         self.serve_requests(from, tick);
@@ -177,13 +179,15 @@ impl Net {
                 Request::Rotor { index, failed } => {
                     tick.plant_mut().set_rotor_failed(index, failed)
                 }
-                Request::Storage { link, action } => {
+                Request::Storage { link, action, to } => {
                     let t = self.step as f64 * self.dt;
                     let (result, text) = self.params.serve(action, tick.controller_mut(), t);
-                    let ack = omni_link::command_ack(MavCmd::MAV_CMD_PREFLIGHT_STORAGE, result);
+                    let ack = omni_link::command_ack(MavCmd::MAV_CMD_PREFLIGHT_STORAGE, result, to);
                     self.send(link, &ack, from);
                     let failed = result != MavResult::MAV_RESULT_ACCEPTED;
-                    self.send(link, &omni_link::statustext(failed, &text), from);
+                    for m in omni_link::statustext(failed, &text) {
+                        self.send(link, &m, from);
+                    }
                 }
             }
         }
@@ -253,7 +257,9 @@ impl<const N: usize> Shell<N> for Net {
             let text = format!("host stalled {late:.2} s: pacing re-anchored");
             eprintln!("omni-sitl: t = {:.3} s: {text}", steps as f64 * self.dt);
             for k in 0..self.links.len() {
-                self.send(k, &omni_link::statustext(true, &text), None);
+                for m in omni_link::statustext(true, &text) {
+                    self.send(k, &m, None);
+                }
             }
         }
     }
@@ -266,7 +272,9 @@ impl<const N: usize> Shell<N> for Net {
         self.diverged = Some(t);
         let text = omni_link::statustext(true, "simulation diverged: SITL stopped");
         for k in 0..self.links.len() {
-            self.send(k, &text, None);
+            for m in &text {
+                self.send(k, m, None);
+            }
         }
     }
 }

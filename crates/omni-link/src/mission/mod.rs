@@ -44,15 +44,72 @@ pub fn request(seq: u16, to: Peer) -> MavMessage {
         seq,
         target_system: to.system,
         target_component: to.component,
+        ..Default::default()
     })
 }
 
 /// MISSION_ACK with a result, to `to`.
 pub fn ack(result: MavMissionResult, to: Peer) -> MavMessage {
+    typed_ack(result, to, MavMissionType::MAV_MISSION_TYPE_MISSION)
+}
+
+/// MISSION_ACK with a result for a list of `kind`, to `to`.
+fn typed_ack(result: MavMissionResult, to: Peer, kind: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: to.system,
         target_component: to.component,
         mavtype: result,
+        mission_type: kind,
+        ..Default::default()
+    })
+}
+
+/// The protocol for the lists other than the mission (geofence, rally
+/// points), which this SITL does not keep: an empty list to download,
+/// clearing and empty uploads accepted, uploads of items refused; each
+/// answer names its list. None for the mission's own messages (and
+/// MAV_MISSION_TYPE_ALL, which clears the mission). Without this, an empty
+/// fence upload (QGroundControl sends one) cleared the mission.
+pub fn other_list(msg: &MavMessage, to: Peer) -> Option<Vec<MavMessage>> {
+    use MavMissionType::*;
+    let kind = match msg {
+        MavMessage::MISSION_COUNT(m) => m.mission_type,
+        MavMessage::MISSION_REQUEST_LIST(m) => m.mission_type,
+        MavMessage::MISSION_CLEAR_ALL(m) => m.mission_type,
+        MavMessage::MISSION_ITEM_INT(m) => m.mission_type,
+        MavMessage::MISSION_REQUEST_INT(m) => m.mission_type,
+        _ => return None,
+    };
+    if matches!(kind, MAV_MISSION_TYPE_MISSION | MAV_MISSION_TYPE_ALL) {
+        return None;
+    }
+    let accepted = MavMissionResult::MAV_MISSION_ACCEPTED;
+    Some(match msg {
+        MavMessage::MISSION_REQUEST_LIST(_) => {
+            vec![MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: 0,
+                target_system: to.system,
+                target_component: to.component,
+                mission_type: kind,
+                ..Default::default()
+            })]
+        }
+        MavMessage::MISSION_COUNT(m) if m.count == 0 => vec![typed_ack(accepted, to, kind)],
+        MavMessage::MISSION_CLEAR_ALL(_) => vec![typed_ack(accepted, to, kind)],
+        MavMessage::MISSION_COUNT(_) => {
+            let mut out = statustext(true, &format!("{kind:?} lists are not kept: refused"));
+            out.push(typed_ack(
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                to,
+                kind,
+            ));
+            out
+        }
+        _ => vec![typed_ack(
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+            to,
+            kind,
+        )],
     })
 }
 
@@ -157,10 +214,9 @@ impl MissionLink {
             fc.estimate().position.z
         };
         let refused = |why: String, result| {
-            vec![
-                statustext(true, &format!("mission refused: {why}")),
-                ack(result, to),
-            ]
+            let mut out = statustext(true, &format!("mission refused: {why}"));
+            out.push(ack(result, to));
+            out
         };
         let plan = match items::plan(&items, fc.params(), home_z) {
             Ok(plan) => plan,
@@ -184,6 +240,7 @@ impl MissionLink {
             count: self.items.len() as u16,
             target_system: from.system_id,
             target_component: from.component_id,
+            ..Default::default()
         })]
     }
 
@@ -233,6 +290,7 @@ impl MissionLink {
             frame: it.frame,
             current: it.current,
             autocontinue: it.autocontinue,
+            ..Default::default()
         })]
     }
 
@@ -256,9 +314,12 @@ impl MissionLink {
     ) -> Vec<MavMessage> {
         match fc.command(Command::SetMissionCurrent(usize::from(seq))) {
             CommandResult::Accepted => {
-                vec![MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA { seq })]
+                vec![MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                    seq,
+                    ..Default::default()
+                })]
             }
-            _ => vec![statustext(true, &format!("no mission item {seq}"))],
+            _ => statustext(true, &format!("no mission item {seq}")),
         }
     }
 
@@ -301,6 +362,7 @@ impl MissionLink {
             self.current_told = Some(current);
             out.push(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
                 seq: current,
+                ..Default::default()
             }));
         }
         out

@@ -17,6 +17,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         rollspeed: e.rates.x as f32,
         pitchspeed: e.rates.y as f32,
         yawspeed: e.rates.z as f32,
+        ..Default::default()
     })
 }
 

@@ -19,6 +19,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
         mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
         battery_remaining: (v.remaining * 100.0).round() as i8,
+        ..Default::default()
     })
 }
 

@@ -25,6 +25,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         cog: (course * 100.0) as u16,
         fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
         satellites_visible: 16,
+        ..Default::default()
     })
 }
 

@@ -8,6 +8,7 @@ use crate::snapshot::Snapshot;
 pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
     MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
         seq: s.mission_current as u16,
+        ..Default::default()
     })
 }
 

@@ -24,6 +24,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         velocity_covariance: [f32::NAN; 21],
         frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
         child_frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
     })
 }
 
