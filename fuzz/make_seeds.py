@@ -55,3 +55,14 @@ for name, msgs in seeds.items():
     # The same frames as they come off the wire (byte 0 = 0: raw).
     (out / f"{name}.raw").write_bytes(b"\x00" + b"".join(msg.pack(mav) for msg in msgs))
 print(f"{len(seeds) * 2} seeds in {out}")
+
+
+def mission_item(cmd, frame, params, x, y, z):
+    """One item of the harness's mission path (byte 0 bit 4)."""
+    return struct.pack("<HB4fiif", cmd, frame, *params, x, y, z)
+
+
+# Take off to 2 m, a waypoint, DO_JUMP back to it 65535 times.
+loop = (mission_item(22, 6, (0, 0, 0, 0), 0, 0, 2.0) + mission_item(16, 1, (0, 5, 0, nan), 0, 0, -2.25)
+        + mission_item(177, 2, (1, 65535, 0, 0), 0, 0, 0.0))
+(out / "mission_jump_loop").write_bytes(bytes([16]) + loop)

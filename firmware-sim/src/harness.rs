@@ -4,8 +4,10 @@
 //! plant tick. After each input the rotor commands must be finite and
 //! within the rotors' speed limits, and the plant state finite.
 
-use mavlink::common::MavMessage;
-use mavlink::Message;
+use mavlink::common::{
+    MavCmd, MavMessage, COMMAND_LONG_DATA, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+};
+use mavlink::{Message, MessageData};
 use omni_link::{Gateway, Request, Vitals};
 use omni_sim::Tick;
 
@@ -76,16 +78,31 @@ impl Harness {
         }
     }
 
+    /// The controller fed.
+    pub fn controller(&self) -> &omni_control::FlightController {
+        self.tick.controller()
+    }
+
     /// One fuzz input: byte 0 picks the form (bit 0: the rest is
     /// `[id][len][payload]` chunks made into valid frames, bit 3: signed
     /// with [`KEY`]; else the rest is the datagram as it is), the link
     /// (bit 1) and the gateway (bit 2: the one requiring signing). Then one
-    /// tick. Err says which invariant broke. Storage requests are dropped
-    /// (no file here).
+    /// tick; bit 4 instead takes the rest as a mission to upload and fly
+    /// (see `mission`). Err says which invariant broke (also: more items
+    /// reached kept than `MissionProgress::KEPT`, memory that grows).
+    /// Storage requests are dropped (no file here).
     pub fn feed(&mut self, data: &[u8]) -> Result<(), String> {
         let Some((&head, rest)) = data.split_first() else {
             return Ok(());
         };
+        if head & 16 != 0 {
+            return self.mission(rest);
+        }
+        self.datagram(head, rest)
+    }
+
+    /// A datagram as `feed` describes it, then one tick.
+    fn datagram(&mut self, head: u8, rest: &[u8]) -> Result<(), String> {
         let unix_us = 1_765_000_000_000_000 + self.step * 1000;
         let datagram = if head & 1 == 1 {
             let ts = omni_link::signing::timestamp(unix_us) + self.step * 256;
@@ -135,6 +152,83 @@ impl Harness {
         if !(s.position.iter().all(|x| x.is_finite()) && s.velocity.iter().all(|x| x.is_finite())) {
             return Err(format!("plant state not finite: {s:?}"));
         }
+        let kept = self.tick.controller().mission_progress().reached.len();
+        if kept > omni_control::topics::MissionProgress::KEPT {
+            return Err(format!("{kept} items reached kept: memory grows"));
+        }
+        Ok(())
+    }
+
+    /// The mission path (byte 0 bit 4): the rest as items of
+    /// [`ITEM_BYTES`] (command u16, frame u8, param1..4 f32, x, y i32, z
+    /// f32, all LE), uploaded by the whole protocol (MISSION_COUNT, each
+    /// item as asked), started, armed, taken off and flown for
+    /// [`MISSION_TICKS`] ticks, each checked as `feed` checks.
+    fn mission(&mut self, rest: &[u8]) -> Result<(), String> {
+        let items: Vec<&[u8]> = rest.chunks_exact(ITEM_BYTES).take(64).collect();
+        let mut inputs = vec![MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        })];
+        for cmd in [
+            MavCmd::MAV_CMD_MISSION_START,
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        ] {
+            inputs.push(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: cmd,
+                param1: 1.0,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }));
+        }
+        let mut chunks = vec![chunk(&inputs[0])];
+        // The items as a client would frame them (the parser drops those
+        // with a command or frame the dialect does not name).
+        for (seq, b) in items.iter().enumerate() {
+            chunks.push(item_chunk(seq as u16, b));
+        }
+        chunks.extend(inputs[1..].iter().map(chunk));
+        for c in &chunks {
+            self.datagram(1, c)?;
+        }
+        for _ in 0..MISSION_TICKS {
+            self.datagram(0, &[])?;
+        }
         Ok(())
     }
 }
+
+/// A message as one `[id][len][payload]` chunk of the structured form.
+fn chunk(m: &MavMessage) -> Vec<u8> {
+    let mut payload = [0u8; 255];
+    let n = m.ser(mavlink::MavlinkVersion::V2, &mut payload);
+    let mut c = (m.message_id() as u16).to_le_bytes().to_vec();
+    c.push(n as u8);
+    c.extend_from_slice(&payload[..n]);
+    c
+}
+
+/// A MISSION_ITEM_INT chunk from fuzz bytes: command u16, frame u8,
+/// param1..4, x, y, z (LE) laid out as the message's payload.
+fn item_chunk(seq: u16, b: &[u8]) -> Vec<u8> {
+    let mut p = [0u8; 38];
+    p[..28].copy_from_slice(&b[3..31]); // params, x, y, z
+    p[28..30].copy_from_slice(&seq.to_le_bytes());
+    p[30..32].copy_from_slice(&b[0..2]); // command
+    p[32] = 1;
+    p[33] = 1;
+    p[34] = b[2]; // frame
+    p[36] = 1; // autocontinue
+    let mut c = (MISSION_ITEM_INT_DATA::ID as u16).to_le_bytes().to_vec();
+    c.push(p.len() as u8);
+    c.extend_from_slice(&p);
+    c
+}
+
+/// Bytes of one fuzzed mission item.
+pub const ITEM_BYTES: usize = 31;
+/// Ticks a fuzzed mission is flown.
+pub const MISSION_TICKS: usize = 2_000;

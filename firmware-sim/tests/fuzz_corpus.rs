@@ -39,6 +39,37 @@ fn the_fuzz_corpus_breaks_nothing() {
     }
 }
 
+/// A fuzzed mission item: command, frame, params 1-4, x, y, z.
+fn item(command: u16, frame: u8, p: [f32; 4], xyz: (i32, i32, f32)) -> Vec<u8> {
+    let mut b = command.to_le_bytes().to_vec();
+    b.push(frame);
+    for v in p {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b.extend_from_slice(&xyz.0.to_le_bytes());
+    b.extend_from_slice(&xyz.1.to_le_bytes());
+    b.extend_from_slice(&xyz.2.to_le_bytes());
+    assert_eq!(b.len(), firmware_sim::harness::ITEM_BYTES);
+    b
+}
+
+#[test]
+fn a_mission_that_loops_for_ever_keeps_its_memory_bounded() {
+    // Take off to 2 m, a waypoint there, DO_JUMP back to it 65535 times:
+    // each loop is reached every few ticks, the reached list stays bounded.
+    let mut data = vec![16u8];
+    data.extend(item(22, 6, [0.0; 4], (0, 0, 2.0)));
+    data.extend(item(16, 1, [0.0, 5.0, 0.0, f32::NAN], (0, 0, -2.25)));
+    data.extend(item(177, 2, [1.0, 65535.0, 0.0, 0.0], (0, 0, 0.0)));
+    let mut h = Harness::new();
+    for _ in 0..3 {
+        h.feed(&data).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let p = h.controller().mission_progress();
+    assert!(p.reached_count > 200, "the loop ran: {}", p.reached_count);
+    assert!(p.reached.len() <= omni_control::topics::MissionProgress::KEPT);
+}
+
 #[test]
 fn structured_inputs_become_frames_with_valid_crcs() {
     // HEARTBEAT (id 0), 9 bytes of payload: one valid frame that parses.
