@@ -291,7 +291,7 @@ def test_bad_numbers_on_the_command_line_are_refused(binary):
     import subprocess
     cases = [
         (["alloc", "--wrench", "0,0,-29.43,0,0,0", "--weights", "1e308,1,1,1,1,1"], "weights must be in"),
-        (["alloc", "--wrench", "1e308,0,-29.43,0,0,0"], "within 1e6"),
+        (["alloc", "--wrench", "1e308,0,-29.43,0,0,0"], "not within 1e6"),
         (["run", "--no-default-links", "--duration", "nan"], "--duration must be"),
         (["run", "--no-default-links", "--duration=-1"], "--duration must be"),
     ]

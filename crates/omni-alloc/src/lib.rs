@@ -88,7 +88,7 @@ pub const MAX_DEMAND: f64 = 1e6;
 pub enum AllocError {
     /// The demand has a NaN or infinite component, or one beyond
     /// [`MAX_DEMAND`].
-    #[error("the demanded wrench must be finite and within 1e6 N / N m, got {0:?}")]
+    #[error("the demanded wrench is not finite or not within 1e6 N / N m: {0:?}")]
     NonFinite([f64; 6]),
     /// A weight outside [`WEIGHT_RANGE`].
     #[error("allocation weights must be in [1e-6, 1e6], got {0:?}")]
