@@ -76,3 +76,27 @@ fn an_initial_velocity_of_1e300_is_refused() {
     assert_eq!(field, "initial.velocity");
     assert_eq!(line, Some(3));
 }
+
+#[test]
+fn a_state_that_turns_non_finite_stops_the_run() {
+    // Past every check at load (a NaN disturbance can only be made in code):
+    // the run stops at the tick the state turns non-finite, and says when.
+    let src =
+        "[initial]\nposition = [0.0, 0.0, -2.25]\n[[stages]]\nduration = 5.0\ncommand = \"wait\"\n";
+    let mut s = Scenario::<8>::from_toml(src, "nan.toml", None).unwrap();
+    s.events.push(firmware_sim::scenario::Event {
+        step: 1000,
+        kind: firmware_sim::scenario::EventKind::Disturbance(omni_plant::ExternalWrench {
+            force_world: nalgebra::Vector3::new(0.0, 0.0, f64::NAN),
+            ..Default::default()
+        }),
+    });
+    let mut rows = 0;
+    let out = firmware_sim::scenario::run(&s, |_| rows += 1);
+    let t = out
+        .diverged
+        .unwrap_or_else(|| panic!("not stopped: {:?}", out.tick.plant().state()));
+    assert!((t - 1.001).abs() < 1e-9, "{t}");
+    assert!(out.tick.time() < 1.01);
+    assert!(rows < 150, "{rows} rows: no NaN rows written after it");
+}
