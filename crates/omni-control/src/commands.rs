@@ -195,7 +195,9 @@ impl<const N: usize> FlightController<N> {
     }
 
     fn offboard(&mut self, sp: Setpoint) -> CommandResult {
-        if let Some(why) = sp.refusal() {
+        // A stream repeats its setpoint: the one taken last needs no check.
+        let same = self.commander.offboard.is_some_and(|(last, _)| last == sp);
+        if let Some(why) = (!same).then(|| sp.refusal()).flatten() {
             self.log
                 .say(true, format!("offboard setpoint refused: {why}"));
             return Denied(format!("setpoint is {why}"));

@@ -341,7 +341,10 @@ pub fn fly<const N: usize>(
                 return tick;
             }
             tick.step(d.open_loop.as_ref());
-            if !tick.plant().state().is_finite() {
+            let st = tick.plant().state();
+            // NaN and infinities reach position, velocity and rates within
+            // the step; their sum is finite only if each of them is.
+            if !(st.position.sum() + st.velocity.sum() + st.rates.sum()).is_finite() {
                 shell.diverged(tick.time());
                 return tick;
             }
