@@ -1,7 +1,7 @@
 """MAVSDK-Python's own examples (tests/clients/mavsdk, unchanged) against
 `omni-sitl run` at real time on PX4's default ports, each in a network
 namespace of its own (`unshare -n`). They pace themselves in wall time, so
-these tests take as long as the examples do (about 60 s and 12 s)."""
+these tests take as long as the examples do (about 60 s, 12 s and 35 s)."""
 
 import json
 import math
@@ -15,7 +15,9 @@ HERE = Path(__file__).resolve().parent
 REST = 0.25  # height of the resting vehicle's centre, m
 
 
-def run_example(binary, name, timeout=150):
+def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD"):
+    """Runs an example; `runs_for_ever`: it loops until killed (goto.py),
+    so the runner's timeout ends it."""
     proc = subprocess.run(
         ["unshare", "-n", sys.executable, str(HERE / "clients/netns_run.py"), "--sitl", str(binary),
          "--example", str(HERE / "clients/mavsdk" / name), "--timeout", str(timeout)],
@@ -23,9 +25,9 @@ def run_example(binary, name, timeout=150):
     assert proc.returncode == 0, proc.stderr[-2000:]
     seen = json.loads(proc.stdout.strip().splitlines()[-1])
     print(seen["output"])
-    assert seen["rc"] == 0, seen["output"][-2000:]
+    assert seen["rc"] == ("timeout" if runs_for_ever else 0), seen["output"][-2000:]
     assert "failed with error code" not in seen["output"], seen["output"]
-    assert "OFFBOARD" in seen["modes"], set(seen["modes"])
+    assert mode in seen["modes"], set(seen["modes"])
     return seen
 
 
@@ -54,3 +56,21 @@ def test_mavsdk_offboard_attitude_flies_on_its_thrust(binary):
     assert max(height(p) for p in track) > 1.0, max(height(p) for p in track)
     rolls = [math.degrees(a[1]) for a in att]
     assert max(rolls) > 25.0 and min(rolls) < -25.0, (max(rolls), min(rolls))
+
+
+def test_mavsdk_goto_flies_towards_its_global_target(binary):
+    """goto.py: takeoff, then action.goto_location (MAV_CMD_DO_REPOSITION as
+    COMMAND_INT, altitude AMSL) to a point 191 m west, 15 m south and 20 m
+    above home; it then stays connected for ever, so it is ended after 35 s.
+    The vehicle holds AUTO.LOITER while it flies there: on the straight line
+    from where it took off (2 m up) to the target at REF_VEL_MAX, so 20 m
+    high only at the end."""
+    seen = run_example(binary, "goto.py", timeout=35, runs_for_ever=True, mode="LOITER")
+    last = seen["track"][-1]
+    east, target_east = last[2], -191.4
+    assert east < -40.0, last  # well on its way west
+    heading = math.degrees(math.atan2(east, last[1]))
+    assert -100.0 < heading < -88.0, heading  # the target's bearing: -94.5 degrees
+    progress = east / target_east
+    on_line = 2.0 + (20.0 - 2.0) * progress
+    assert abs(height(last) - on_line) < 1.0, (height(last), on_line)

@@ -4,6 +4,10 @@ somewhere it was not asked to go. Each case failed on the binary before
 its fix (the closing note names the commit)."""
 
 import math
+import random
+import signal
+import subprocess
+import time
 
 import omnigcs
 from omnigcs import MAV, units
@@ -122,7 +126,6 @@ def test_every_command_gets_exactly_one_ack(sitl):
     the range and random draws each get exactly one ack, UNSUPPORTED for
     the ids not handled (every id is swept without sockets in
     crates/omni-link/tests/every_command.rs)."""
-    import random
     rng = random.Random(15)
     ids = [35, 36, 43000, 43001, 43002, 0, 1, 65535, 31000] + [rng.randrange(65536) for _ in range(40)]
     handled = {MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LAND,
@@ -191,8 +194,6 @@ def test_a_host_stall_is_not_a_failsafe(start_sitl, take_off):
     stale at once: the vehicle failed safe to LOITER and landed. Past 0.1 s
     behind, the pacing re-anchors: the offboard hold goes on, the stall is
     counted in SYS_STATUS (errors_count4) and told once."""
-    import signal
-    import time
     sitl = start_sitl(speed=1)
     link = sitl.connect(timeout=5.0, verbose=False, log=True)
     take_off(link)
@@ -241,9 +242,6 @@ def test_sigint_and_sigterm_end_runs_cleanly(binary, tmp_path):
     """`run --out` lost the unflushed tail of its CSV on SIGTERM (it ended at
     2.43 s of 3.0 s): Ctrl-C and SIGTERM now end `sim` and `run` as their
     end would, files flushed and closed, the summary printed, exit 0."""
-    import signal
-    import subprocess
-    import time
     scenario = tmp_path / "long.toml"
     scenario.write_text(LONG)
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -270,7 +268,6 @@ def test_a_write_error_stops_the_run_at_once_naming_the_file(binary, tmp_path):
     """`--record /dev/full` (or any output) ran to the end and reported only
     at exit, without the file's name: a write error stops `sim` and `run` at
     once, exit 1, naming the file."""
-    import subprocess
     scenario = tmp_path / "long.toml"
     scenario.write_text(LONG)
     cases = [
@@ -288,7 +285,6 @@ def test_a_write_error_stops_the_run_at_once_naming_the_file(binary, tmp_path):
 def test_bad_numbers_on_the_command_line_are_refused(binary):
     """`alloc --weights 1e308,...` printed NaN thrusts; `run --duration nan`
     and `--duration=-1` were accepted and exited 0 at once."""
-    import subprocess
     cases = [
         (["alloc", "--wrench", "0,0,-29.43,0,0,0", "--weights", "1e308,1,1,1,1,1"], "weights must be in"),
         (["alloc", "--wrench", "1e308,0,-29.43,0,0,0"], "not within 1e6"),
