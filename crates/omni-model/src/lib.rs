@@ -9,6 +9,7 @@
 // `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod checks;
 pub mod esc;
 pub mod file;
 pub mod frame;
