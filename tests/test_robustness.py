@@ -6,6 +6,7 @@ its fix (the closing note names the commit)."""
 import math
 import random
 import signal
+import socket
 import subprocess
 import time
 
@@ -280,6 +281,26 @@ def test_a_write_error_stops_the_run_at_once_naming_the_file(binary, tmp_path):
         p = subprocess.run(argv, capture_output=True, text=True, timeout=60)
         assert p.returncode == 1, (argv, p.stderr)
         assert "cannot write /dev/full" in p.stderr, (argv, p.stderr)
+    # --record writes what arrives: a client's datagrams fill it.
+    port = omnigcs.sitl.free_port()
+    p = subprocess.Popen([binary, "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}", "--speed", "1",
+                          "--duration", "600", "--record", "/dev/full"], stderr=subprocess.PIPE, text=True)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        # The link sends to this port; its own address is where to send.
+        sock.bind(("127.0.0.1", port))
+        sock.settimeout(10)
+        _, sitl_addr = sock.recvfrom(4096)
+        end = time.time() + 30
+        while p.poll() is None and time.time() < end:
+            sock.sendto(b"\xfe" * 200, sitl_addr)
+            time.sleep(0.002)
+        _, err = p.communicate(timeout=10)
+    finally:
+        sock.close()
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "cannot write /dev/full" in err, (p.returncode, err)
 
 
 def test_bad_numbers_on_the_command_line_are_refused(binary):
