@@ -147,3 +147,25 @@ def test_mission_replies_go_to_the_sender(start_sitl):
     link.mav.mission_clear_all_send(1, 1, MAV.MAV_MISSION_TYPE_MISSION)
     ack = link.recv("MISSION_ACK")
     assert (ack.target_system, ack.target_component) == (245, 158), ack
+
+
+def test_change_speed_during_a_mission_slows_the_mission(sitl):
+    """MAV_CMD_DO_CHANGE_SPEED sent while a mission flies sets the mission's
+    speed (as PX4), until an item sets another; it was taken only for the
+    position modes, and the mission flew on at REF_VEL_MAX (3 m/s)."""
+    points = mission.waypoint_mission([(0.0, 0.0, 3.0), (40.0, 0.0, 3.0)])
+    assert mission.upload(sitl, points) == MAV.MAV_MISSION_ACCEPTED
+    assert sitl.command_long(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
+    assert sitl.command_long(MAV.MAV_CMD_MISSION_START)[0] == MAV.MAV_RESULT_ACCEPTED
+    sitl.recv("MISSION_ITEM_REACHED", 30, cond=lambda m: m.seq == 1)
+    seen = []
+    sitl.pump(sim=4.0, timeout=20, keep=seen)
+    fast = max(math.hypot(m.vx, m.vy) for m in seen if m.get_type() == "LOCAL_POSITION_NED")
+    assert fast > 2.7, fast
+    assert sitl.command_long(MAV.MAV_CMD_DO_CHANGE_SPEED, 1, 1.0, -1)[0] == MAV.MAV_RESULT_ACCEPTED
+    sitl.pump(sim=3.0, timeout=20)
+    seen = []
+    sitl.pump(sim=3.0, timeout=20, keep=seen)
+    slow = [math.hypot(m.vx, m.vy) for m in seen if m.get_type() == "LOCAL_POSITION_NED"]
+    assert 0.9 < min(slow) and max(slow) < 1.1, (min(slow), max(slow))
+    assert sitl.mode() == "MISSION"

@@ -68,6 +68,13 @@ impl<const N: usize> FlightController<N> {
                 "speed {v} m/s outside {}..{}",
                 MISSION_SPEED.0, MISSION_SPEED.1
             )),
+            // In a mission it is the mission's speed until an item sets
+            // another (PX4); elsewhere the position modes' (-2: back to
+            // REF_VEL_MAX in either).
+            _ if self.commander.mode == Mode::Mission => {
+                self.navigator.mission.set_cruise(speed);
+                Accepted
+            }
             _ => {
                 self.speed_override = speed;
                 Accepted

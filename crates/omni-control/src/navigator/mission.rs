@@ -66,6 +66,12 @@ impl MissionExecutor {
         self.run.cruise
     }
 
+    /// The largest reference speed from now on, m/s (None: REF_VEL_MAX), as
+    /// a DO_CHANGE_SPEED item would set it (the command's, mid-mission).
+    pub fn set_cruise(&mut self, speed: Option<f64>) {
+        self.run.cruise = speed.map(|v| v.clamp(MISSION_SPEED.0, MISSION_SPEED.1));
+    }
+
     /// Replaces the plan (checked first); progress starts over.
     pub fn upload(&mut self, plan: MissionPlan) -> CommandResult {
         match plan.validate() {
