@@ -1,7 +1,8 @@
 """MAVSDK-Python's own examples (tests/clients/mavsdk, unchanged) against
 `omni-sitl run` at real time on PX4's default ports, each in a network
 namespace of its own (`unshare -n`). They pace themselves in wall time, so
-these tests take as long as the examples do (about 60 s, 12 s and 35 s)."""
+these tests take as long as the examples do (about 60 s, 12 s, 35 s and
+75 s)."""
 
 import json
 import math
@@ -74,3 +75,28 @@ def test_mavsdk_goto_flies_towards_its_global_target(binary):
     progress = east / target_east
     on_line = 2.0 + (20.0 - 2.0) * progress
     assert abs(height(last) - on_line) < 1.0, (height(last), on_line)
+
+
+def test_mavsdk_do_orbit_circles_its_centre_facing_it(binary):
+    """do_orbit.py: takeoff, then action.do_orbit (DO_ORBIT as COMMAND_INT,
+    its altitude AMSL in MAVSDK's default frame, as PX4 reads it): 10 m
+    round a point 54 m away, 10 m above where it took off, at 2 m/s,
+    facing the centre; 60 s later it returns. About 75 s."""
+    seen = run_example(binary, "do_orbit.py", timeout=120, mode="ORBIT")
+    lat0, lon0 = 47.3977420, 8.5455940  # HOME_LAT, HOME_LON
+    north = math.radians(47.398036222362471 - lat0) * 6378137.0
+    east = math.radians(8.5450146439425509 - lon0) * 6378137.0 * math.cos(math.radians(lat0))
+    track, att = seen["track"], seen["attitude"]
+    on = [p for p in track if abs(math.hypot(p[1] - north, p[2] - east) - 10.0) < 0.5]
+    assert on and on[-1][0] - on[0][0] > 30.0, len(on)
+    # Settled from 5 s after reaching the circle until it returns.
+    settled = [p for p in track if on[0][0] + 5.0 < p[0] < on[-1][0] - 1.0]
+    r = [math.hypot(p[1] - north, p[2] - east) for p in settled]
+    assert max(abs(x - 10.0) for x in r) < 0.05, (min(r), max(r))
+    assert max(abs(-p[3] - REST - 10.0) for p in settled) < 0.05
+    assert max(abs(math.hypot(p[4], p[5]) - 2.0) for p in settled) < 0.05
+    t0, t1 = settled[0][0], settled[-1][0]
+    for t, _, _, yaw in (a for a in att if t0 < a[0] < t1):
+        p = min(settled, key=lambda q: abs(q[0] - t))
+        face = math.atan2(east - p[2], north - p[1])
+        assert abs(math.degrees(math.remainder(yaw - face, math.tau))) < 2.0, (t, yaw, face)

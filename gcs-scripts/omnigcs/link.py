@@ -21,6 +21,7 @@ MAV = mavutil.mavlink
 # PX4 custom modes: name -> (main mode, sub mode), as DO_SET_MODE params 2, 3.
 PX4_MODES = {
     "POSCTL": (3, 0),
+    "ORBIT": (3, 1),
     "TAKEOFF": (4, 2),
     "LOITER": (4, 3),
     "MISSION": (4, 4),

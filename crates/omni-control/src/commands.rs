@@ -5,7 +5,11 @@ use nalgebra::Vector3;
 
 use crate::commander::Commander;
 use crate::controller::FlightController;
-use crate::params::{limits, COM_ARM_MAX_VEL, COM_OF_LOSS_T, MIS_TAKEOFF_ALT};
+use crate::navigator::{Orbit, OrbitRequest};
+use crate::params::{
+    limits, COM_ARM_MAX_VEL, COM_OF_LOSS_T, MC_ORBIT_RAD_MAX, MIS_TAKEOFF_ALT, REF_ACC_MAX,
+    REF_VEL_MAX,
+};
 use crate::reference::{AttitudeRef, PositionRef};
 use crate::setpoint::{Setpoint, Translation};
 use crate::topics::{Command, CommandResult, Mode, Targets};
@@ -44,7 +48,57 @@ impl<const N: usize> FlightController<N> {
             Command::SetMissionCurrent(i) => self.navigator.mission.set_current(i),
             Command::SetHome(at) => self.set_home(at),
             Command::ChangeSpeed(speed) => self.change_speed(speed),
+            Command::Orbit(request) => self.start_orbit(&request),
         }
+    }
+
+    /// MAV_CMD_DO_ORBIT: the orbit in progress (or a new one from here)
+    /// with what the request gives, flown in Orbit mode. Refused when its
+    /// speed is over the speed limit (REF_VEL_MAX, or DO_CHANGE_SPEED's) or
+    /// its centripetal acceleration over REF_ACC_MAX (PX4 checks its own
+    /// limits alike).
+    fn start_orbit(&mut self, r: &OrbitRequest) -> CommandResult {
+        let finite = |v: Option<f64>| v.is_none_or(f64::is_finite);
+        let centre_ok = r
+            .centre
+            .is_none_or(|c| c.iter().all(|v| v.is_finite() && v.abs() < 1e7));
+        if !(finite(r.radius) && finite(r.speed) && finite(r.z) && centre_ok) {
+            return Denied("orbit: not finite".into());
+        }
+        if r.z.is_some_and(|z| z > -limits::REPOSITION_MIN_HEIGHT) {
+            return Denied(format!(
+                "orbit: under {} m above ground",
+                limits::REPOSITION_MIN_HEIGHT
+            ));
+        }
+        if !self.commander.armed || self.land.on_ground() {
+            return TemporarilyRejected("not flying".into());
+        }
+        let c = self.nav_context();
+        let mut o = match self.navigator.orbit {
+            Some(o) if self.commander.mode == Mode::Orbit => o,
+            _ => Orbit::start(&c, c.settings.orbit_yaw),
+        };
+        o.apply(r, self.params.get(MC_ORBIT_RAD_MAX), &c);
+        let (v, a) = (o.speed.abs(), o.speed * o.speed / o.radius);
+        let v_max = self.speed_override.unwrap_or(self.params.get(REF_VEL_MAX));
+        let a_max = self.params.get(REF_ACC_MAX);
+        if v > v_max {
+            return Denied(format!("orbit: {v} m/s over the speed limit, {v_max} m/s"));
+        }
+        if a > a_max {
+            return Denied(format!(
+                "orbit: {v} m/s on {} m needs {a:.1} m/s^2, over REF_ACC_MAX {a_max}",
+                o.radius
+            ));
+        }
+        self.commander.failsafes.cancel_pending_landing();
+        self.navigator.orbit = Some(o);
+        // Entering keeps the orbit just set; in Orbit the next step flies it.
+        if self.commander.mode != Mode::Orbit {
+            self.enter(Mode::Orbit);
+        }
+        Accepted
     }
 
     /// MAV_CMD_DO_SET_HOME: home at a finite point, or where the vehicle is.
@@ -71,6 +125,9 @@ impl<const N: usize> FlightController<N> {
             // In a mission it is the mission's speed until an item sets
             // another (PX4); elsewhere the position modes' (-2: back to
             // REF_VEL_MAX in either).
+            Some(v) if self.orbit().is_some_and(|o| o.speed.abs() > v) => Denied(format!(
+                "speed {v} m/s under the orbit's: give the orbit a lower speed first"
+            )),
             _ if self.commander.mode == Mode::Mission => {
                 self.navigator.mission.set_cruise(speed);
                 Accepted
@@ -140,6 +197,9 @@ impl<const N: usize> FlightController<N> {
             }
             Mode::Mission if self.navigator.mission.plan().items.is_empty() => {
                 return Denied("no mission uploaded".into());
+            }
+            Mode::Orbit if !c.armed || self.land.on_ground() => {
+                return TemporarilyRejected("orbit needs the vehicle flying".into());
             }
             Mode::Takeoff | Mode::Land | Mode::Rtl | Mode::Mission if !c.armed => {
                 return TemporarilyRejected("not armed".into());

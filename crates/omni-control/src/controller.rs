@@ -13,7 +13,7 @@ use crate::estimator::{Estimate, Estimator};
 use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
-use crate::navigator::{Done, NavContext, NavSettings, Navigator};
+use crate::navigator::{Done, NavContext, NavSettings, Navigator, Orbit, YawBehaviour};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
@@ -38,6 +38,8 @@ macro_rules! context {
                 land_speed: p.get(params::MPC_LAND_SPEED),
                 touchdown_time: p.get(params::LNDMC_TRIG_TIME),
                 return_alt: p.get(params::RTL_RETURN_ALT),
+                orbit_yaw: YawBehaviour::from_mavlink(p.get(params::MC_ORBIT_YAW_MOD) as u32)
+                    .unwrap_or(YawBehaviour::FrontToCentre),
             },
         }
     }};
@@ -263,6 +265,11 @@ impl<const N: usize> FlightController<N> {
         }
     }
 
+    /// What the navigator reads now.
+    pub(crate) fn nav_context(&self) -> NavContext<'_> {
+        context!(self)
+    }
+
     /// Switches mode, capturing what the new mode holds.
     pub(crate) fn enter(&mut self, mode: Mode) {
         self.commander.mode = mode;
@@ -324,10 +331,9 @@ impl<const N: usize> FlightController<N> {
                 velocity,
                 acceleration,
             } => {
-                self.pos_ref.to_position(&position, &velocity, &pos, dt);
-                let mut r = self.pos_ref;
-                r.acceleration += acceleration;
-                ForceDemand::Track(r)
+                self.pos_ref
+                    .to_position(&position, &velocity, &acceleration, &pos, dt);
+                ForceDemand::Track(self.pos_ref)
             }
             Translation::Velocity(v) => {
                 self.pos_ref.to_velocity(&v, &pos, dt);
@@ -345,6 +351,18 @@ impl<const N: usize> FlightController<N> {
                 self.att_ref.to_attitude(&q, &g.att, dt)
             }
             Rotation::Rates(w) => self.att_ref.to_rates(&w, &g.att, dt),
+            Rotation::Turning { attitude, rates } => {
+                let q = self
+                    .failover
+                    .clamp(&attitude, &g.failover, self.t, &mut self.log);
+                // A clamped attitude does not turn as asked: no feed-forward.
+                let ff = if q == attitude {
+                    rates
+                } else {
+                    Vector3::zeros()
+                };
+                self.att_ref.to_turning(&q, &ff, &g.att, dt)
+            }
         }
         let v = &self.vehicle;
         let (m, j, sat) = (v.mass(), v.inertia(), self.last.saturated);
@@ -403,6 +421,14 @@ impl<const N: usize> FlightController<N> {
     /// Current mode.
     pub fn mode(&self) -> Mode {
         self.commander.mode
+    }
+
+    /// The orbit flown, in Orbit mode.
+    pub fn orbit(&self) -> Option<&Orbit> {
+        self.navigator
+            .orbit
+            .as_ref()
+            .filter(|_| self.commander.mode == Mode::Orbit)
     }
 
     /// Landed state.

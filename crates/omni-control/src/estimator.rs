@@ -23,6 +23,20 @@ pub struct Estimate {
     pub gyro_bias: Vector3<f64>,
 }
 
+impl Default for Estimate {
+    /// At the origin at time 0, level, still, no bias.
+    fn default() -> Self {
+        Estimate {
+            t: 0.0,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            rates: Vector3::zeros(),
+            gyro_bias: Vector3::zeros(),
+        }
+    }
+}
+
 /// Filter gains, as fractions of a fix's error corrected per fix.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorGains {

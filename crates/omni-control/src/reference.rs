@@ -47,16 +47,20 @@ impl PositionRef {
         }
     }
 
-    /// One step towards a target position with a velocity feed-forward.
+    /// One step towards a target moving with velocity `target_vel` (m/s)
+    /// and acceleration `target_acc` (m/s^2), both fed forward: a target
+    /// that moves within the limits is followed without lag (a circle too).
     pub fn to_position(
         &mut self,
         target: &Vector3<f64>,
         target_vel: &Vector3<f64>,
+        target_acc: &Vector3<f64>,
         s: &Shaping,
         dt: f64,
     ) {
         let a = (target - self.position) * (s.omega * s.omega)
-            + (target_vel - self.velocity) * (2.0 * s.omega);
+            + (target_vel - self.velocity) * (2.0 * s.omega)
+            + target_acc;
         self.advance(a, s, dt);
     }
 
@@ -114,8 +118,20 @@ impl AttitudeRef {
 
     /// One step towards a target attitude, the shortest way.
     pub fn to_attitude(&mut self, target: &UnitQuaternion<f64>, s: &Shaping, dt: f64) {
+        self.to_turning(target, &Vector3::zeros(), s, dt);
+    }
+
+    /// One step towards a target attitude that turns at `rates` (rad/s,
+    /// body), the rates fed forward: no lag once it follows.
+    pub fn to_turning(
+        &mut self,
+        target: &UnitQuaternion<f64>,
+        rates: &Vector3<f64>,
+        s: &Shaping,
+        dt: f64,
+    ) {
         let e = log(&(self.attitude.inverse() * target));
-        let a = e * (s.omega * s.omega) - self.rates * (2.0 * s.omega);
+        let a = e * (s.omega * s.omega) + (rates - self.rates) * (2.0 * s.omega);
         self.advance(a, s, dt);
     }
 

@@ -44,6 +44,14 @@ pub enum Rotation {
     Attitude(UnitQuaternion<f64>),
     /// Turn at body rates, rad/s.
     Rates(Vector3<f64>),
+    /// Follow an attitude (body FRD to NED) that turns at body rates
+    /// (rad/s, in its own body frame), the rates fed forward.
+    Turning {
+        /// Body FRD to NED.
+        attitude: UnitQuaternion<f64>,
+        /// rad/s, body.
+        rates: Vector3<f64>,
+    },
     /// Hold the attitude the vehicle has when this begins.
     Hold,
 }
@@ -106,6 +114,10 @@ impl Setpoint {
                 match *rotation {
                     Rotation::Attitude(q) => quaternion = Some(q),
                     Rotation::Rates(x) => v[3] = (x, 50.0),
+                    Rotation::Turning { attitude, rates } => {
+                        quaternion = Some(attitude);
+                        v[3] = (rates, 50.0);
+                    }
                     Rotation::Hold => {}
                 }
             }

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use omni_model::{RotorVector, Wrench};
 
 use crate::mission::MissionPlan;
+use crate::navigator::orbit::OrbitRequest;
 use crate::setpoint::{Rotation, Setpoint, Translation};
 
 /// Flight modes, as PX4 names them.
@@ -25,6 +26,8 @@ pub enum Mode {
     Mission,
     /// OFFBOARD: follow streamed setpoints.
     Offboard,
+    /// Orbit (MAV_CMD_DO_ORBIT): round a circle, the yaw as asked.
+    Orbit,
 }
 
 /// Landed state, for telemetry.
@@ -86,6 +89,8 @@ pub enum Command {
     /// Horizontal speed in the position modes (not in a mission, which has
     /// its own), m/s; None goes back to REF_VEL_MAX (MAV_CMD_DO_CHANGE_SPEED).
     ChangeSpeed(Option<f64>),
+    /// Orbit a circle (MAV_CMD_DO_ORBIT); what it leaves out is kept.
+    Orbit(OrbitRequest),
 }
 
 /// The answer to a command (maps onto MAV_RESULT).

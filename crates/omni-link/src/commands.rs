@@ -5,6 +5,7 @@
 
 use mavlink::common::*;
 use mavlink::MessageData;
+use omni_control::navigator::{OrbitRequest, YawBehaviour};
 use omni_control::params::{HOME_ALT, MIS_TAKEOFF_ALT, SYS_FAILURE_EN};
 use omni_control::{Command, CommandResult, FlightController};
 
@@ -92,6 +93,7 @@ impl Gateway {
             }
             MAV_CMD_DO_SET_HOME => set_home(c, fc).into(),
             MAV_CMD_DO_CHANGE_SPEED => change_speed(&c.p, fc).into(),
+            MAV_CMD_DO_ORBIT => orbit(c, fc).into(),
             MAV_CMD_PREFLIGHT_STORAGE => self.storage(link, c, fc),
             _ => Outcome::Unsupported,
         };
@@ -326,4 +328,55 @@ fn reposition<const N: usize>(c: &Cmd, fc: &mut FlightController<N>) -> CommandR
         }),
         (Err(e), _) | (_, Err(e)) => Denied(format!("reposition: {e}")),
     }
+}
+
+/// MAV_CMD_DO_ORBIT: param1 radius (m, signed: positive clockwise), param2
+/// tangential speed (m/s), param3 ORBIT_YAW_BEHAVIOUR, params 5-7 the
+/// centre (latitude, longitude, altitude AMSL as PX4 reads it); NaN (or
+/// INT32_MAX x and y) keeps the orbit's own. param4 (orbits before
+/// stopping) is not supported: 0 and NaN (for ever) only.
+fn orbit<const N: usize>(c: &Cmd, fc: &mut FlightController<N>) -> CommandResult {
+    let given = |v: f32| (!v.is_nan()).then_some(f64::from(v));
+    if !(c.p[3].is_nan() || c.p[3] == 0.0) {
+        return Denied(format!(
+            "orbit: only endless orbits (param4 0), not {} rad",
+            c.p[3]
+        ));
+    }
+    let yaw = match given(c.p[2]) {
+        None => None,
+        Some(v) => {
+            match (v.fract() == 0.0 && v >= 0.0).then(|| YawBehaviour::from_mavlink(v as u32)) {
+                Some(Some(y)) => Some(y),
+                _ => return Denied(format!("orbit: yaw behaviour {v} is not 0 to 4")),
+            }
+        }
+    };
+    let (frame, (lat, lon, alt)) = global_position(c);
+    let origin = Origin::of(fc.params());
+    let centre = if lat.is_nan() && lon.is_nan() {
+        None
+    } else {
+        match origin.local_in_frame(frame, (lat, lon, 0.0), 0.0) {
+            Ok(p) => Some(nalgebra::Vector2::new(p.x, p.y)),
+            Err(e) => return Denied(format!("orbit centre: {e}")),
+        }
+    };
+    let z = if alt.is_nan() {
+        None
+    } else {
+        // As PX4's orbit: the altitude is AMSL whatever the frame says
+        // (MAVSDK sends AMSL in its default frame, GLOBAL_RELATIVE_ALT).
+        match origin.z_in_frame(MavFrame::MAV_FRAME_GLOBAL, alt, fc.home().z) {
+            Ok(z) => Some(z),
+            Err(e) => return Denied(format!("orbit altitude: {e}")),
+        }
+    };
+    fc.command(Command::Orbit(OrbitRequest {
+        radius: given(c.p[0]),
+        speed: given(c.p[1]),
+        yaw,
+        centre,
+        z,
+    }))
 }

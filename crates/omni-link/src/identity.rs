@@ -22,6 +22,7 @@ pub fn for_our_system(system: u8) -> bool {
 pub fn custom_mode(mode: Mode) -> u32 {
     let (main, sub): (u32, u32) = match mode {
         Mode::Hold => (3, 0),
+        Mode::Orbit => (3, 1),
         Mode::Takeoff => (4, 2),
         Mode::Loiter => (4, 3),
         Mode::Mission => (4, 4),
@@ -35,6 +36,7 @@ pub fn custom_mode(mode: Mode) -> u32 {
 /// Our mode for PX4's main and sub mode, or why there is none.
 pub fn mode_from_px4(main: u32, sub: u32) -> Result<Mode, String> {
     match (main, sub) {
+        (3, 1) => Ok(Mode::Orbit),
         (3, _) => Ok(Mode::Hold),
         (4, 2) => Ok(Mode::Takeoff),
         (4, 3) => Ok(Mode::Loiter),
@@ -56,7 +58,7 @@ mod tests {
     #[test]
     fn every_mode_round_trips_through_px4_numbers() {
         use Mode::*;
-        for m in [Hold, Loiter, Takeoff, Land, Rtl, Mission, Offboard] {
+        for m in [Hold, Loiter, Takeoff, Land, Rtl, Mission, Offboard, Orbit] {
             let c = custom_mode(m);
             assert_eq!(mode_from_px4((c >> 16) & 0xff, (c >> 24) & 0xff), Ok(m));
         }

@@ -4,6 +4,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::estimator::Estimate;
+use omni_control::navigator::Orbit;
 use omni_control::params::OFF_F_MAX;
 use omni_control::reference::{AttitudeRef, PositionRef};
 use omni_control::{FlightController, LandedState, Mode};
@@ -102,6 +103,8 @@ pub struct Snapshot<const N: usize = 8> {
     pub mission_current: usize,
     /// OFF_F_MAX: the force of a normalised thrust of 1, N.
     pub off_f_max: f64,
+    /// The orbit flown (Orbit mode only).
+    pub orbit: Option<Orbit>,
     /// Frames dropped for want of a valid signature.
     pub dropped: u64,
     /// What the shell measured.
@@ -129,6 +132,7 @@ impl<const N: usize> Snapshot<N> {
             demand: out.demand,
             commanded: out.speeds,
             mission_current: fc.mission_progress().current,
+            orbit: fc.orbit().copied(),
             off_f_max: fc.params().get(OFF_F_MAX),
             dropped,
             vitals: *v,
@@ -171,6 +175,7 @@ impl<const N: usize> Snapshot<N> {
             demand: Wrench::zeros(),
             commanded: RotorVector::<N>::zeros(),
             mission_current: 0,
+            orbit: None,
             off_f_max: 50.0,
             dropped: 0,
             vitals: Vitals::resting(t),

@@ -6,6 +6,7 @@
 
 pub mod land;
 pub mod mission;
+pub mod orbit;
 pub mod rtl;
 pub mod takeoff;
 
@@ -18,6 +19,7 @@ use crate::setpoint::{Rotation, Setpoint, Translation};
 use crate::topics::{Log, Mode, Targets};
 
 pub use mission::MissionExecutor;
+pub use orbit::{Orbit, OrbitRequest, YawBehaviour};
 pub use rtl::Rtl;
 pub use takeoff::Takeoff;
 
@@ -53,6 +55,8 @@ pub struct NavSettings {
     pub touchdown_time: f64,
     /// RTL_RETURN_ALT, m.
     pub return_alt: f64,
+    /// MC_ORBIT_YAW_MOD: the yaw of an orbit that gives none.
+    pub orbit_yaw: YawBehaviour,
 }
 
 /// A mode's work that ends in something the commander must act on.
@@ -84,13 +88,25 @@ pub struct Navigator {
     pub rtl: Rtl,
     /// AUTO.MISSION: plan, progress, execution.
     pub mission: MissionExecutor,
+    /// The orbit flown in Orbit mode (None in other modes).
+    pub orbit: Option<Orbit>,
 }
 
 impl Navigator {
     /// Entering `mode`: capture what it holds.
     pub fn enter(&mut self, mode: Mode, c: &NavContext, land: &mut LandDetector) {
+        if mode != Mode::Orbit {
+            self.orbit = None;
+        }
         let t = &mut self.targets;
         match mode {
+            Mode::Orbit => {
+                // A DO_ORBIT sets its orbit first; a mode change starts PX4's.
+                let o = self
+                    .orbit
+                    .get_or_insert_with(|| Orbit::start(c, c.settings.orbit_yaw));
+                o.step(c, t);
+            }
             Mode::Hold | Mode::Loiter => {
                 t.translation = Translation::hold_at(c.reference_position);
                 t.rotation = Rotation::Attitude(c.reference_attitude);
@@ -115,6 +131,12 @@ impl Navigator {
         let t = &mut self.targets;
         let done = match mode {
             Mode::Hold | Mode::Loiter => None,
+            Mode::Orbit => {
+                if let Some(o) = &mut self.orbit {
+                    o.step(c, t);
+                }
+                None
+            }
             Mode::Takeoff => self.takeoff.step(c),
             Mode::Land => land::descend(c, t, land),
             Mode::Rtl => self.rtl.step(c, t, land),

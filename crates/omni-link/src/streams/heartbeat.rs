@@ -26,7 +26,8 @@ pub fn heartbeat<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
     }
     match s.mode {
-        Mode::Offboard => base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED,
+        // PX4's ORBIT is a guided position mode, not AUTO.
+        Mode::Offboard | Mode::Orbit => base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED,
         Mode::Hold => {}
         _ => {
             base |=

@@ -18,6 +18,7 @@ mod home_position;
 mod local_position_ned;
 mod mission_current;
 mod odometry;
+mod orbit_execution_status;
 mod position_target_local_ned;
 mod sys_status;
 
@@ -47,6 +48,7 @@ const DEFAULT_STREAMS: &[(u32, f64)] = &[
     (ACTUATOR_OUTPUT_STATUS_DATA::ID, 5.0),
     (BATTERY_STATUS_DATA::ID, 1.0),
     (MISSION_CURRENT_DATA::ID, 1.0),
+    (ORBIT_EXECUTION_STATUS_DATA::ID, 2.0),
 ];
 
 /// The message(s) of id `id` for a snapshot (ESC_STATUS: one per four
@@ -72,6 +74,7 @@ pub fn build<const N: usize>(id: u32, s: &Snapshot<N>) -> Option<Vec<MavMessage>
         ACTUATOR_OUTPUT_STATUS_DATA::ID => one(actuator_output_status::build(s)),
         BATTERY_STATUS_DATA::ID => one(battery_status::build(s)),
         MISSION_CURRENT_DATA::ID => one(mission_current::build(s)),
+        ORBIT_EXECUTION_STATUS_DATA::ID => Some(orbit_execution_status::build(s)),
         AUTOPILOT_VERSION_DATA::ID => one(autopilot_version::build(s)),
         PROTOCOL_VERSION_DATA::ID => one(protocol_version()),
         _ => None,
@@ -211,8 +214,10 @@ mod tests {
         let snap = Snapshot::<8>::resting(1.5);
         for &(id, _) in DEFAULT_STREAMS {
             let got = build(id, &snap).expect("built");
+            // The orbit's status is sent only while orbiting.
+            let orbit = id == ORBIT_EXECUTION_STATUS_DATA::ID;
             assert!(
-                !got.is_empty() && got.iter().all(|m| m.message_id() == id),
+                (orbit || !got.is_empty()) && got.iter().all(|m| m.message_id() == id),
                 "{id}"
             );
         }
