@@ -123,3 +123,54 @@ def test_mavproxy_takeoff_below_the_minimum_uses_the_minimum(start_sitl, tmp_pat
         assert abs(height - 2.0) < 0.1, height
     finally:
         mp.stop()
+
+
+# A mission whose landing sequence starts at item 2 (DO_LAND_START, 189):
+# a waypoint 4.3 m east, then NAV_LAND there.
+LANDING_PLAN = (
+    "QGC WPL 110\n"
+    f"0\t1\t3\t22\t0\t0\t0\t0\t{LAT}\t{LON}\t3.0\t1\n"
+    f"1\t0\t3\t16\t0\t0\t0\t0\t{LAT + 0.0000576}\t{LON}\t3.0\t1\n"
+    "2\t0\t2\t189\t0\t0\t0\t0\t0\t0\t0\t1\n"
+    f"3\t0\t3\t16\t0\t0\t0\t0\t{LAT}\t{LON + 0.0000576}\t3.0\t1\n"
+    f"4\t0\t3\t21\t0\t0\t0\t0\t{LAT}\t{LON + 0.0000576}\t0.0\t1\n"
+)
+
+
+def test_mavproxy_land_flies_the_missions_landing_sequence(start_sitl, tmp_path):
+    """`land` sends MAV_CMD_DO_LAND_START: as PX4, CANCELLED ("planned
+    mission landing not available") without a DO_LAND_START item, else the
+    mission flown from that item: here from a hover, past the waypoint
+    after the marker (never the one before it), landing 4.3 m east."""
+    sitl = start_sitl(links=2)
+    (tmp_path / "landing.txt").write_text(LANDING_PLAN)
+    mp = MavProxy(sitl.url(0), tmp_path)
+    try:
+        watch = sitl.connect(1, timeout=5.0, verbose=False, log=True)
+        mp.expect("online system 1", 20)
+        mp.type("land")
+        # MAVProxy prints an ack of MAV_RESULT_CANCELLED (6) as the message.
+        mp.expect("command : 189, result : 6", 20)
+        mp.expect("planned mission landing not available", 20)
+        mp.type("wp load landing.txt")
+        mp.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED", 20, refuse=("CANCELLED", "UNSUPPORTED"))
+        mp.type("arm throttle")
+        mp.expect("COMPONENT_ARM_DISARM: ACCEPTED", 20)
+        mp.type("takeoff 3")
+        mp.expect("NAV_TAKEOFF: ACCEPTED", 20)
+        watch.pump(lambda m: m.get_type() == "HEARTBEAT" and omnigcs.mode_of(m) == "LOITER", timeout=30,
+                   what="AUTO.LOITER after the takeoff")
+        mp.type("land")
+        mp.expect("DO_LAND_START: ACCEPTED", 20, refuse=("command : 189",))
+        reached = set()
+        watch.pump(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and (reached.add(m.seq) or m.seq == 3),
+                   timeout=60, what="the waypoint after the marker")
+        assert omnigcs.mode_of(watch.state("HEARTBEAT")) == "MISSION"
+        watch.pump(lambda m: m.get_type() == "HEARTBEAT" and not m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED,
+                   timeout=60, what="the landing and disarm")
+        assert 0 not in reached and 1 not in reached, reached
+        home, end = watch.track[0][1:], watch.track[-1][1:]
+        assert math.hypot(end[0] - home[0], end[1] - (home[1] + 4.3)) < 0.3, (home, end)
+        assert abs(end[2] - omnigcs.units.REST_Z) < 0.05, end
+    finally:
+        mp.stop()

@@ -13,6 +13,7 @@ use crate::estimator::{Estimate, Estimator};
 use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
+use crate::mission::MissionPlan;
 use crate::navigator::{Done, NavContext, NavSettings, Navigator, Orbit, YawBehaviour};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
@@ -453,6 +454,11 @@ impl<const N: usize> FlightController<N> {
     /// Rotors the controller has found failed.
     pub fn failed_rotors(&self) -> &[bool; N] {
         self.failures.failed()
+    }
+
+    /// The mission plan uploaded.
+    pub fn mission_plan(&self) -> &MissionPlan {
+        self.navigator.mission.plan()
     }
 
     /// Mission progress.

@@ -59,6 +59,9 @@ pub enum MissionItem {
         /// How many times to jump.
         repeat: u32,
     },
+    /// Where a landing sequence starts (DO_LAND_START): a marker, passed at
+    /// once; MAV_CMD_DO_LAND_START flies the mission from here.
+    LandStart,
     /// The body attitude to hold on the following legs (roll, pitch, yaw,
     /// rad): what no common multirotor can do (MAV_CMD_USER_1 on the link).
     Attitude {
@@ -141,7 +144,8 @@ impl MissionPlan {
     }
 
     /// A DO_JUMP whose loop flies nothing: from its target, only jumps and
-    /// speed changes (items done at once) until a jump is met again. Flown,
+    /// items done at once (speed, attitude, landing markers) until a jump is
+    /// met again. Flown,
     /// it would spin through items every tick.
     fn idle_loop(&self) -> Option<usize> {
         let n = self.items.len();
@@ -160,7 +164,9 @@ impl MissionPlan {
                         seen[k] = true;
                         k = target;
                     }
-                    MissionItem::ChangeSpeed { .. } => k += 1,
+                    MissionItem::ChangeSpeed { .. }
+                    | MissionItem::Attitude { .. }
+                    | MissionItem::LandStart => k += 1,
                     _ => return None,
                 }
             }
@@ -194,6 +200,15 @@ mod tests {
         assert!(plan(vec![jump(1, 3), wp]).is_ok(), "a jump forward");
         assert_eq!(plan(vec![wp, jump(1, 4)]).unwrap_err().0, 1, "to itself");
         assert_eq!(plan(vec![wp, speed, jump(1, 4)]).unwrap_err().0, 2);
+        // Attitude items and landing markers are passed at once too.
+        let tilt = MissionItem::Attitude {
+            roll: 0.1,
+            pitch: 0.0,
+            yaw: 0.0,
+        };
+        let marker = MissionItem::LandStart;
+        assert_eq!(plan(vec![wp, tilt, marker, jump(1, 4)]).unwrap_err().0, 3);
+        assert!(plan(vec![wp, marker, wp, jump(1, 4)]).is_ok());
         assert_eq!(
             plan(vec![jump(2, 1), wp, jump(0, 1)]).unwrap_err().0,
             0,

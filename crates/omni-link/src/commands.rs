@@ -5,9 +5,10 @@
 
 use mavlink::common::*;
 use mavlink::MessageData;
+use omni_control::mission::MissionItem;
 use omni_control::navigator::{OrbitRequest, YawBehaviour};
 use omni_control::params::{HOME_ALT, MIS_TAKEOFF_ALT, SYS_FAILURE_EN};
-use omni_control::{Command, CommandResult, FlightController};
+use omni_control::{Command, CommandResult, FlightController, Mode};
 
 use crate::geo::Origin;
 use crate::identity::mode_from_px4;
@@ -42,6 +43,8 @@ enum Outcome {
     Unsupported,
     /// Answered later by the shell.
     Deferred,
+    /// MAV_RESULT_CANCELLED, with the reason.
+    Cancelled(String),
 }
 
 impl From<CommandResult> for Outcome {
@@ -94,12 +97,14 @@ impl Gateway {
             MAV_CMD_DO_SET_HOME => set_home(c, fc).into(),
             MAV_CMD_DO_CHANGE_SPEED => change_speed(&c.p, fc).into(),
             MAV_CMD_DO_ORBIT => orbit(c, fc).into(),
+            MAV_CMD_DO_LAND_START => land_start(fc),
             MAV_CMD_PREFLIGHT_STORAGE => self.storage(link, c, fc),
             _ => Outcome::Unsupported,
         };
         let (result, why) = match outcome {
             Outcome::Deferred => return extra,
             Outcome::Unsupported => (MavResult::MAV_RESULT_UNSUPPORTED, None),
+            Outcome::Cancelled(why) => (MavResult::MAV_RESULT_CANCELLED, Some(why)),
             Outcome::Result(Accepted) => (MavResult::MAV_RESULT_ACCEPTED, None),
             Outcome::Result(Denied(why)) => (MavResult::MAV_RESULT_DENIED, Some(why)),
             Outcome::Result(CommandResult::TemporarilyRejected(why)) => {
@@ -379,4 +384,23 @@ fn orbit<const N: usize>(c: &Cmd, fc: &mut FlightController<N>) -> CommandResult
         centre,
         z,
     }))
+}
+
+/// MAV_CMD_DO_LAND_START (MAVProxy's `land`): as PX4, the mission flown
+/// from its DO_LAND_START item (the first, when it has several; the
+/// command's latitude and longitude are not used to choose); without one,
+/// MAV_RESULT_CANCELLED and PX4's "planned mission landing not available".
+fn land_start<const N: usize>(fc: &mut FlightController<N>) -> Outcome {
+    let at = fc
+        .mission_plan()
+        .items
+        .iter()
+        .position(|it| *it == MissionItem::LandStart);
+    let Some(i) = at else {
+        return Outcome::Cancelled("planned mission landing not available".into());
+    };
+    match fc.command(Command::SetMissionCurrent(i)) {
+        Accepted => fc.command(Command::SetMode(Mode::Mission)).into(),
+        refused => refused.into(),
+    }
 }

@@ -222,6 +222,7 @@ impl MissionExecutor {
                 t.rotation = Rotation::Attitude(q);
                 true
             }
+            MissionItem::LandStart => true,
             MissionItem::Land { .. } | MissionItem::ReturnToLaunch | MissionItem::Jump { .. } => {
                 false
             }

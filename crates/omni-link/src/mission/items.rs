@@ -133,6 +133,7 @@ fn action(it: &MISSION_ITEM_INT_DATA) -> Result<MissionItem, MavMissionResult> {
                 yaw: f64::from(p[0]).to_radians(),
             }
         }
+        MAV_CMD_DO_LAND_START => MissionItem::LandStart,
         MAV_CMD_CONDITION_DELAY => MissionItem::Delay {
             seconds: seconds(p[0])?,
         },
