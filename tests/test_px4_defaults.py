@@ -112,3 +112,70 @@ def test_protocol_version_set_home_and_change_speed_are_answered_as_px4(hover):
     speeds = [math.hypot(m.vx, m.vy) for m in seen if m.get_type() == "LOCAL_POSITION_NED"]
     # The reference flies at 1 m/s; the tracking overshoots it by ~11 %.
     assert speeds and 0.9 < max(speeds) < 1.2, max(speeds, default=None)
+
+
+def crc32_part(crc, data):
+    """PX4's and QGroundControl's parameter CRC, written from the polynomial
+    (reflected 0xEDB88320, no inversions)."""
+    for b in data:
+        c = (crc ^ b) & 0xFF
+        for _ in range(8):
+            c = (0xEDB88320 ^ (c >> 1)) if c & 1 else c >> 1
+        crc = c ^ (crc >> 8)
+    return crc
+
+
+def value_bytes(pv):
+    """The 4 bytes of a PARAM_VALUE's param_value as sent (its frame's
+    first payload field), not as pymavlink's float decodes them."""
+    buf = bytes(pv.get_msgbuf())
+    return buf[10:14]
+
+
+def qgc_hash(values):
+    """_HASH_CHECK as QGroundControl computes it over its cache: names in
+    byte order, each its name then its value's 4 bytes."""
+    crc = 0
+    for name in sorted(values, key=str.encode):
+        crc = crc32_part(crc32_part(crc, name.encode()), value_bytes(values[name]))
+    return crc
+
+
+def test_qgroundcontrol_reads_a_set_up_vehicle_and_its_hash_matches_a_full_read(sitl):
+    """QGroundControl's PX4 plugin counts a vehicle set up when SYS_AUTOSTART,
+    CAL_ACC0_ID and CAL_GYRO0_ID are not 0, SYS_HAS_MAG is 0 (or a mag id
+    set), COM_RC_IN_MODE is 1 (no RC) and the BAT1_* are set; it caches the
+    parameters by PX4's _HASH_CHECK, sent first in a list, and stops the list
+    with a PARAM_SET of it."""
+    values = sitl.param_values()
+    got = {name: sitl.decode_param(pv) for name, pv in values.items()}
+    assert got["SYS_AUTOSTART"] != 0 and got["CAL_ACC0_ID"] != 0 and got["CAL_GYRO0_ID"] != 0
+    assert got["SYS_HAS_MAG"] == 0 and got["COM_RC_IN_MODE"] == 1 and got["SYS_HITL"] == 0
+    assert got["BAT1_N_CELLS"] == 4 and got["BAT1_V_CHARGED"] > got["BAT1_V_EMPTY"] > 0
+    assert got["BAT1_CAPACITY"] == 5000.0 and got["MAV_SYS_ID"] == 1
+    # The hash came first, as PX4 sends it, and is that of the full read.
+    h = sitl.hash_check
+    assert h is not None and h.param_type == MAV.MAV_PARAM_TYPE_UINT32 and h.param_index == 65535
+    sent = int.from_bytes(value_bytes(h), "little")
+    assert sent == qgc_hash(values), (hex(sent), hex(qgc_hash(values)))
+    # Read by name too; a change of one parameter changes it as QGC's would.
+    sitl.mav.param_request_read_send(1, 1, b"_HASH_CHECK", -1)
+    again = sitl.recv("PARAM_VALUE", cond=lambda m: m.param_id == "_HASH_CHECK", fresh=True)
+    assert int.from_bytes(value_bytes(again), "little") == sent
+    assert sitl.param_set("MPC_LAND_SPEED", 0.7)[1] is None
+    values["MPC_LAND_SPEED"] = sitl.param_get_msg("MPC_LAND_SPEED")
+    sitl.mav.param_request_read_send(1, 1, b"_HASH_CHECK", -1)
+    changed = sitl.recv("PARAM_VALUE", cond=lambda m: m.param_id == "_HASH_CHECK", fresh=True)
+    assert int.from_bytes(value_bytes(changed), "little") == qgc_hash(values) != sent
+    # What the vehicle is cannot be set to something else, and says why.
+    now, refused = sitl.param_set("SYS_AUTOSTART", 4001)
+    assert now == got["SYS_AUTOSTART"] and refused and "outside" in refused, refused
+    # A PARAM_SET of _HASH_CHECK (QGC's cache was good) ends a list (the
+    # unit test in param.rs shows it; a list here is over within a tick):
+    # it is no parameter, so neither echoed nor refused.
+    start = len(sitl.texts)
+    sitl.mav.param_set_send(1, 1, b"_HASH_CHECK", h.param_value, MAV.MAV_PARAM_TYPE_UINT32)
+    seen = []
+    sitl.pump(sim=1.0, keep=seen)
+    assert not [m for m in seen if m.get_type() == "PARAM_VALUE"]
+    assert not sitl.texts[start:], sitl.texts[start:]

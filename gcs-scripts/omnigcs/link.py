@@ -99,6 +99,7 @@ class Link:
         self.log = [] if log else None
         self.t = None
         self.aside = collections.deque()
+        self.hash_check = None  # the last _HASH_CHECK PARAM_VALUE seen by param_values
         self._chunks = {}
         self.m.message_hooks.append(lambda _conn, msg: self._seen(msg))
 
@@ -408,12 +409,17 @@ class Link:
         return now, refused
 
     def param_values(self, timeout=None):
-        """Every parameter's PARAM_VALUE: {name: message}, in the vehicle's order."""
+        """Every parameter's PARAM_VALUE: {name: message}, in the vehicle's
+        order. PX4's `_HASH_CHECK` (index 65535, before the list) is not a
+        parameter: its PARAM_VALUE is kept as `self.hash_check`."""
         self.mav.param_request_list_send(self.target_system, self.target_component)
         seen, count = {}, None
         while count is None or len(seen) < count:
             pv = self.recv("PARAM_VALUE", timeout, what=f"PARAM_VALUE ({len(seen)} of {count or '?'} so far)",
                            fresh=True)
+            if pv.param_id == "_HASH_CHECK":
+                self.hash_check = pv
+                continue
             count = pv.param_count
             seen[pv.param_index] = pv
         return {seen[i].param_id: seen[i] for i in sorted(seen)}

@@ -279,6 +279,12 @@ impl Gateway {
             M::PARAM_REQUEST_READ(m) if for_us(m.target_system, m.target_component) => {
                 param::read(m, fc.params())
             }
+            M::PARAM_SET(m)
+                if for_us(m.target_system, m.target_component) && param::is_hash_set(m) =>
+            {
+                self.links[link].params.stop();
+                vec![]
+            }
             M::PARAM_SET(m) if for_us(m.target_system, m.target_component) => param::set(m, fc),
             M::SET_POSITION_TARGET_LOCAL_NED(m) if for_us(m.target_system, m.target_component) => {
                 self.offboard.local(m, fc, t)

@@ -1,6 +1,7 @@
-//! The parameter protocol: list (a few a tick), read by name or index, set
-//! (refused sets echo the unchanged value with a STATUSTEXT). Integers are
-//! encoded bytewise in the float field, as PX4 does.
+//! The parameter protocol: list (a few a tick, PX4's `_HASH_CHECK` first),
+//! read by name or index, set (refused sets echo the unchanged value with a
+//! STATUSTEXT). Integers are encoded bytewise in the float field, as PX4
+//! does.
 
 use mavlink::common::*;
 use omni_control::params::{ParamType, Params, SPECS};
@@ -36,29 +37,99 @@ fn name(id: &mavlink::types::CharArray<16>) -> String {
     id.to_str().unwrap_or("").trim_end_matches('\0').to_string()
 }
 
-/// A link's list transfer in progress: the next index to send.
+/// The name of PX4's parameter-set hash, `_HASH_CHECK`.
+pub const HASH_CHECK: &str = "_HASH_CHECK";
+
+/// One step of the CRC-32 PX4 and QGroundControl hash parameters with:
+/// the reflected 0xEDB88320 table, no initial or final inversion.
+fn crc32_part(mut crc: u32, bytes: &[u8]) -> u32 {
+    for &b in bytes {
+        let mut c = (crc ^ u32::from(b)) & 0xff;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+        crc = c ^ (crc >> 8);
+    }
+    crc
+}
+
+/// PX4's `_HASH_CHECK` of a parameter set: the CRC over every parameter
+/// in byte order of the names, each its name (no NUL) then the 4 bytes of
+/// its value as PARAM_VALUE carries it. QGroundControl computes the same
+/// over its cache and, when they match, takes the cache and stops the list.
+pub fn hash_check(p: &Params) -> u32 {
+    let mut order: Vec<usize> = (0..SPECS.len()).collect();
+    order.sort_by_key(|&i| SPECS[i].name.as_bytes());
+    order.iter().fold(0, |crc, &i| {
+        let MavMessage::PARAM_VALUE(v) = param_value(p, i) else {
+            return crc;
+        };
+        let crc = crc32_part(crc, SPECS[i].name.as_bytes());
+        crc32_part(crc, &v.param_value.to_bits().to_le_bytes())
+    })
+}
+
+/// The PARAM_VALUE of `_HASH_CHECK`, as PX4 sends it: UINT32, index -1.
+pub fn hash_value(p: &Params) -> MavMessage {
+    MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
+        param_value: f32::from_bits(hash_check(p)),
+        param_count: SPECS.len() as u16,
+        param_index: u16::MAX,
+        param_id: chars(HASH_CHECK),
+        param_type: MavParamType::MAV_PARAM_TYPE_UINT32,
+    })
+}
+
+/// Whether a PARAM_SET is of `_HASH_CHECK`: a ground station that found
+/// its cache good, so the list transfer stops (PX4).
+pub fn is_hash_set(m: &PARAM_SET_DATA) -> bool {
+    name(&m.param_id) == HASH_CHECK
+}
+
+/// A link's list transfer: whether the hash is due first, and the next
+/// index to send.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct ListTransfer(Option<usize>);
+pub struct ListTransfer {
+    hash: bool,
+    next: Option<usize>,
+}
 
 impl ListTransfer {
-    /// PARAM_REQUEST_LIST: start (again) from the first.
+    /// PARAM_REQUEST_LIST: from the first; as PX4, `_HASH_CHECK` before it
+    /// unless a transfer was running (a restart skips the hash).
     pub fn start(&mut self) {
-        self.0 = Some(0);
+        self.hash = self.next.is_none();
+        self.next = Some(0);
+    }
+
+    /// PARAM_SET of `_HASH_CHECK`: the ground station has them all.
+    pub fn stop(&mut self) {
+        *self = ListTransfer::default();
     }
 
     /// The next few PARAM_VALUEs of the transfer, if one runs.
     pub fn next(&mut self, p: &Params) -> Vec<MavMessage> {
-        let Some(i) = self.0 else {
+        let Some(i) = self.next else {
             return Vec::new();
         };
         let end = (i + PER_TICK).min(SPECS.len());
-        self.0 = Some(end).filter(|&n| n < SPECS.len());
-        (i..end).map(|k| param_value(p, k)).collect()
+        self.next = Some(end).filter(|&n| n < SPECS.len());
+        let hash = std::mem::take(&mut self.hash).then(|| hash_value(p));
+        hash.into_iter()
+            .chain((i..end).map(|k| param_value(p, k)))
+            .collect()
     }
 }
 
 /// PARAM_REQUEST_READ: by index (>= 0) or by name; nothing if unknown.
 pub fn read(m: &PARAM_REQUEST_READ_DATA, p: &Params) -> Vec<MavMessage> {
+    if m.param_index < 0 && name(&m.param_id) == HASH_CHECK {
+        return vec![hash_value(p)];
+    }
     let index = if m.param_index >= 0 {
         Some(m.param_index as usize).filter(|&i| i < SPECS.len())
     } else {
@@ -108,7 +179,7 @@ mod tests {
     }
 
     #[test]
-    fn a_list_sends_every_parameter_once_in_order() {
+    fn a_list_sends_the_hash_then_every_parameter_once_in_order() {
         let (p, mut list) = (Params::default(), ListTransfer::default());
         assert!(list.next(&p).is_empty());
         list.start();
@@ -116,7 +187,44 @@ mod tests {
         for _ in 0..100 {
             seen.extend(list.next(&p).iter().map(|m| value(m).param_index));
         }
-        assert_eq!(seen, (0..SPECS.len() as u16).collect::<Vec<_>>());
+        let mut want = vec![u16::MAX];
+        want.extend(0..SPECS.len() as u16);
+        assert_eq!(seen, want);
+        // A restart mid-transfer skips the hash; a hash set stops it.
+        list.start();
+        list.next(&p);
+        list.start();
+        assert_eq!(value(&list.next(&p)[0]).param_index, 0);
+        list.stop();
+        assert!(list.next(&p).is_empty());
+    }
+
+    #[test]
+    fn the_hash_is_px4s_crc_over_names_and_value_bytes() {
+        // Check values computed independently (Python, zlib): the CRC of
+        // "123456789" without inversions, and a four-parameter set of
+        // PX4's in name order (BAT1_N_CELLS before BAT_LOW_THR: '1' < '_').
+        assert_eq!(crc32_part(0, b"123456789"), 0x2DFD_2D88);
+        let set: [(&str, [u8; 4]); 4] = [
+            ("BAT1_N_CELLS", 4i32.to_le_bytes()),
+            ("BAT_LOW_THR", 0.15f32.to_le_bytes()),
+            ("MPC_XY_CRUISE", 5.0f32.to_le_bytes()),
+            ("SYS_AUTOSTART", 10040i32.to_le_bytes()),
+        ];
+        let crc = set
+            .iter()
+            .fold(0, |c, (n, v)| crc32_part(crc32_part(c, n.as_bytes()), v));
+        assert_eq!(crc, 0x0ACD_9D24);
+        // A change of any parameter changes the hash.
+        let mut p = Params::default();
+        let before = hash_check(&p);
+        p.set(POS_KP, 50.0).unwrap();
+        assert_ne!(hash_check(&p), before);
+        let MavMessage::PARAM_VALUE(v) = hash_value(&p) else {
+            panic!()
+        };
+        assert_eq!(v.param_value.to_bits(), hash_check(&p));
+        assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_UINT32);
     }
 
     #[test]

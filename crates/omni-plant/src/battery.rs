@@ -2,6 +2,15 @@
 //! through the motor drives. Voltage falls linearly with charge used (3.5 to
 //! 4.2 V per cell) and with current through an internal resistance.
 
+/// Cells in series (4S).
+pub const CELLS: u32 = 4;
+/// Cell voltage full, V.
+pub const CELL_FULL: f64 = 4.2;
+/// Cell voltage empty, V.
+pub const CELL_EMPTY: f64 = 3.5;
+/// Capacity of the default battery, mAh.
+pub const CAPACITY_MAH: f64 = 5000.0;
+
 /// Battery state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Battery {
@@ -19,7 +28,7 @@ impl Default for Battery {
     /// 5000 mAh, 85 % efficient drives, full.
     fn default() -> Self {
         Battery {
-            capacity_mah: 5000.0,
+            capacity_mah: CAPACITY_MAH,
             efficiency: 0.85,
             used_mah: 0.0,
             current: 0.0,
@@ -37,7 +46,8 @@ impl Battery {
     /// Terminal voltage, V.
     #[inline]
     pub fn voltage(&self) -> f64 {
-        4.0 * (3.5 + 0.7 * self.remaining()) - 0.01 * self.current
+        f64::from(CELLS) * (CELL_EMPTY + (CELL_FULL - CELL_EMPTY) * self.remaining())
+            - 0.01 * self.current
     }
 
     /// Draws shaft power `power` (W) for `dt` s.

@@ -215,7 +215,9 @@ impl Params {
         if !value.is_finite() {
             return Err(ParamError::NonFinite { name, value });
         }
-        if value < s.min || value > s.max {
+        // Bounds as a REAL32 holds them: a REAL32 set to a bound is in range.
+        let v = stored(s, value);
+        if v < stored(s, s.min) || v > stored(s, s.max) {
             let (min, max) = (s.min, s.max);
             return Err(ParamError::OutOfRange {
                 name,

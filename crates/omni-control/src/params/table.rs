@@ -86,6 +86,24 @@ parameters! {
     COM_ACT_FAIL_ACT: i32 = 2, [0, 3], "", "after a double rotor failure, once turned: 0 none, 1 hold, 2 land, 3 return";
     MC_ORBIT_RAD_MAX: f64 = 1000.0, [1.0, 10000.0], "m", "largest orbit radius (DO_ORBIT's are clipped to it, as PX4)";
     MC_ORBIT_YAW_MOD: i32 = 0, [0, 4], "", "yaw of an orbit that gives none: 0 front to centre, 1 initial heading, 2 uncontrolled, 3 front tangent, 4 yaw stick (none here: kept)";
+    // What QGroundControl's PX4 plugin reads at connect to show a vehicle
+    // set up, fixed at what this SITL is (a range of one value: a set to
+    // another is refused, and the text says why).
+    SYS_AUTOSTART: i32 = 22001, [22001, 22001], "", "airframe id: none of PX4's (the vehicle file is the airframe); not 0, so QGroundControl counts the airframe set up";
+    SYS_AUTOCONFIG: i32 = 0, [0, 0], "", "airframe reset at boot: none (no airframe scripts here)";
+    SYS_HITL: i32 = 0, [0, 0], "", "hardware in the loop: no (software in the loop)";
+    SYS_HAS_MAG: i32 = 0, [0, 0], "", "magnetometers required: none simulated (the heading comes from the attitude fix)";
+    MAV_SYS_ID: i32 = 1, [1, 1], "", "MAVLink system id";
+    COM_RC_IN_MODE: i32 = 1, [1, 1], "", "stick input: 1 MAVLink joystick only (there is no RC receiver)";
+    CAL_ACC0_ID: i32 = 1310988, [1310988, 1310988], "", "device id of the simulated accelerometer (PX4 SITL's): nothing to calibrate";
+    CAL_GYRO0_ID: i32 = 1310988, [1310988, 1310988], "", "device id of the simulated gyroscope (PX4 SITL's): nothing to calibrate";
+    CAL_MAG0_ID: i32 = 0, [0, 0], "", "device id of magnetometer 0: none";
+    SENS_BOARD_ROT: i32 = 0, [0, 0], "", "rotation of the sensor board: none";
+    BAT1_SOURCE: i32 = 0, [0, 0], "", "battery 1 measured by its power module (the simulated one)";
+    BAT1_N_CELLS: i32 = 4, [4, 4], "", "cells of the simulated battery (4S LiPo)";
+    BAT1_V_CHARGED: f64 = 4.2, [4.2, 4.2], "V", "cell voltage of the simulated battery, full";
+    BAT1_V_EMPTY: f64 = 3.5, [3.5, 3.5], "V", "cell voltage of the simulated battery, empty";
+    BAT1_CAPACITY: f64 = 5000.0, [5000.0, 5000.0], "mAh", "capacity of the simulated battery";
 }
 
 /// Fixed thresholds of the commander and navigator: not tuned per vehicle,
@@ -126,4 +144,43 @@ pub mod limits {
     /// Lowest height above the ground (NED z = 0) a reposition may ask
     /// for, m: lower would fly the vehicle into the ground, armed.
     pub const REPOSITION_MIN_HEIGHT: f64 = 0.5;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+    use omni_plant::battery::{Battery, CAPACITY_MAH, CELLS, CELL_EMPTY, CELL_FULL};
+
+    #[test]
+    fn the_battery_parameters_say_what_the_simulated_battery_is() {
+        let p = Params::default();
+        assert_eq!(p.get(BAT1_N_CELLS), CELLS as i32);
+        // Parameters hold what a REAL32 holds.
+        assert!((p.get(BAT1_V_CHARGED) - CELL_FULL).abs() < 1e-6);
+        assert!((p.get(BAT1_V_EMPTY) - CELL_EMPTY).abs() < 1e-6);
+        assert_eq!(p.get(BAT1_CAPACITY), CAPACITY_MAH);
+        let full = Battery::default();
+        assert!((full.voltage() - CELL_FULL * f64::from(CELLS)).abs() < 1e-12);
+        let empty = Battery {
+            used_mah: CAPACITY_MAH,
+            ..full
+        };
+        assert!((empty.voltage() - CELL_EMPTY * f64::from(CELLS)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fixed_parameters_refuse_any_other_value() {
+        let mut p = Params::default();
+        assert!(p.set_named("SYS_AUTOSTART", 4001.0).is_err());
+        assert!(p.set_named("COM_RC_IN_MODE", 3.0).is_err());
+        assert!(p.set_named("SYS_AUTOSTART", 22001.0).is_ok());
+        // A REAL32 sent back as it was read is its own value, in range.
+        let v = f64::from(p.get(BAT1_V_CHARGED) as f32);
+        assert!(p.set_named("BAT1_V_CHARGED", v).is_ok());
+        assert!(p.set_named("BAT1_V_CHARGED", 4.3).is_err());
+        assert_ne!(p.get(SYS_AUTOSTART), 0, "QGroundControl: airframe set up");
+        assert_ne!(p.get(CAL_ACC0_ID), 0);
+        assert_ne!(p.get(CAL_GYRO0_ID), 0);
+    }
 }
