@@ -491,5 +491,8 @@ fn a_parameter_list_streams_every_parameter_once() {
         })
         .collect();
     seen.dedup();
-    assert_eq!(seen, (0..SPECS.len() as u16).collect::<Vec<_>>());
+    // PX4's _HASH_CHECK (index -1 as u16) first, then every parameter.
+    let mut want = vec![u16::MAX];
+    want.extend(0..SPECS.len() as u16);
+    assert_eq!(seen, want);
 }
