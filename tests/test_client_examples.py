@@ -16,12 +16,14 @@ HERE = Path(__file__).resolve().parent
 REST = 0.25  # height of the resting vehicle's centre, m
 
 
-def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD"):
+def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD", server=False):
     """Runs an example; `runs_for_ever`: it loops until killed (goto.py),
-    so the runner's timeout ends it."""
+    so the runner's timeout ends it; `server`: a mavsdk_server is started
+    for it (netns_run.py --server)."""
     proc = subprocess.run(
         ["unshare", "-n", sys.executable, str(HERE / "clients/netns_run.py"), "--sitl", str(binary),
-         "--example", str(HERE / "clients/mavsdk" / name), "--timeout", str(timeout)],
+         "--example", str(HERE / "clients/mavsdk" / name), "--timeout", str(timeout)]
+        + (["--server"] if server else []),
         capture_output=True, text=True, timeout=timeout + 60)
     assert proc.returncode == 0, proc.stderr[-2000:]
     seen = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -100,3 +102,11 @@ def test_mavsdk_do_orbit_circles_its_centre_facing_it(binary):
         p = min(settled, key=lambda q: abs(q[0] - t))
         face = math.atan2(east - p[2], north - p[1])
         assert abs(math.degrees(math.remainder(yaw - face, math.tau))) < 2.0, (t, yaw, face)
+
+
+def test_mavsdk_ftp_list_dir_lists_the_root(binary):
+    """ftp_list_dir.py talks to a mavsdk_server already running (started
+    here on its port 50051, on PX4's API link): the root's two entries."""
+    seen = run_example(binary, "ftp_list_dir.py", timeout=30, mode="POSCTL", server=True)
+    assert "directory list ListDirectoryData: [entries: [" in seen["output"]
+    assert seen["output"].count("FilesystemEntry object") == 2, seen["output"]

@@ -33,11 +33,12 @@ PLAN = (
 class MavProxy:
     """A MAVProxy process on a SITL link, its console lines in a queue."""
 
-    def __init__(self, url, state_dir):
+    def __init__(self, url, state_dir, modules="wp,mode,cmdlong,param,arm,misc,link"):
+        """`modules`: MAVProxy's --default-modules (None: its own defaults)."""
         exe = Path(sys.executable).with_name("mavproxy.py")
+        chosen = [] if modules is None else [f"--default-modules={modules}"]
         self.proc = subprocess.Popen(
-            [str(exe), f"--master={url}", f"--state-basedir={state_dir}", "--nodtr",
-             "--default-modules=wp,mode,cmdlong,param,arm,misc,link"],
+            [str(exe), f"--master={url}", f"--state-basedir={state_dir}", "--nodtr", *chosen],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=state_dir)
         self.lines = queue.Queue()
         self.seen = []
@@ -172,5 +173,27 @@ def test_mavproxy_land_flies_the_missions_landing_sequence(start_sitl, tmp_path)
         home, end = watch.track[0][1:], watch.track[-1][1:]
         assert math.hypot(end[0] - home[0], end[1] - (home[1] + 4.3)) < 0.3, (home, end)
         assert abs(end[2] - omnigcs.units.REST_Z) < 0.05, end
+    finally:
+        mp.stop()
+
+
+def test_mavproxy_ftp_lists_and_gets_and_its_param_pck_is_refused(start_sitl, tmp_path):
+    """MAVProxy with its default modules (ftp among them) asks for
+    ArduPilot's `@PARAM/param.pck` at connect: refused at once
+    (FileNotFound), it reads the parameters by the list. Then `ftp list /`
+    and `ftp get parameters.params -` (printed to the console)."""
+    sitl = start_sitl(links=1)
+    mp = MavProxy(sitl.url(0), tmp_path, modules=None)
+    try:
+        mp.expect("online system 1", 20)
+        line = mp.expect("Received ", 30, refuse=("FTP: retry",))
+        count = int(line.split("Received ")[1].split()[0])
+        assert count > 60, line
+        mp.type("ftp list /")
+        mp.expect(" D logs", 20)
+        mp.expect("parameters.params", 20)
+        mp.type("ftp get parameters.params -")
+        mp.expect("# Vehicle-Id Component-Id Name Value Type", 20)
+        mp.expect("1\t1\tSYS_AUTOSTART\t22001\t6", 20)
     finally:
         mp.stop()

@@ -131,3 +131,54 @@ def test_classic_mavsdk_mission_plugin_uploads_and_finishes_a_mission(start_sitl
         await first(drone.telemetry.armed(), lambda a: not a, 60)
 
     asyncio.run(asyncio.wait_for(fly(), 150))
+
+
+def test_classic_mavsdk_ftp_lists_downloads_and_compares_and_logs_are_an_empty_list(start_sitl, tmp_path):
+    """MAVLink FTP (AUTOPILOT_VERSION says FTP): the root holds `logs/`
+    and `parameters.params` (QGroundControl's format), which MAVSDK
+    downloads (burst and plain reads) and checks by CRC32; unknown paths are
+    refused at once. The log protocol answers a list with none (PX4's
+    LOG_ENTRY of num_logs 0), which MAVSDK reports as NO_LOGFILES."""
+    from mavsdk_grpc import System
+    from mavsdk_grpc.ftp import FilesystemEntry, FtpError
+    from mavsdk_grpc.log_files import LogFilesError
+
+    sitl = start_sitl(speed=SPEED, links=2)
+    port, grpc = sitl.ports[0], omnigcs.sitl.free_port(tcp=True)
+    watch = sitl.connect(1, timeout=10.0, verbose=False)
+    expected = {name: watch.param_get(name) for name in ("POS_KP", "SYS_AUTOSTART", "BAT1_V_EMPTY")}
+
+    async def use():
+        drone = System(port=grpc)
+        await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{port}"), 20)
+        await first(drone.core.connection_state(), lambda s: s.is_connected, 20)
+        root = await asyncio.wait_for(drone.ftp.list_directory("/"), 10)
+        entries = {e.name: e for e in root.entries}
+        assert set(entries) == {"logs", "parameters.params"}, entries
+        assert entries["logs"].entry_type == FilesystemEntry.EntryType.DIRECTORY
+        size = entries["parameters.params"].size_bytes
+        assert (await asyncio.wait_for(drone.ftp.list_directory("/logs"), 10)).entries == []
+        for burst in (True, False):
+            out = tmp_path / ("burst" if burst else "plain")
+            out.mkdir()
+            async for p in drone.ftp.download("/parameters.params", str(out), burst):
+                assert p.bytes_transferred <= p.total_bytes == size
+            text = (out / "parameters.params").read_text()
+            assert len(text.encode()) == size
+            rows = {r[2]: r for r in (line.split("\t") for line in text.splitlines() if not line.startswith("#"))}
+            for name, value in expected.items():
+                assert abs(float(rows[name][3]) - value) < 1e-6, (name, rows[name], value)
+            assert rows["SYS_AUTOSTART"][4] == "6" and rows["POS_KP"][4] == "9"  # INT32, REAL32
+            assert await drone.ftp.are_files_identical(str(out / "parameters.params"), "/parameters.params")
+        try:
+            await asyncio.wait_for(drone.ftp.list_directory("/fs/microsd"), 10)
+            raise AssertionError("an unknown folder was listed")
+        except FtpError as e:
+            assert "FILE_DOES_NOT_EXIST" in str(e) or "PROTOCOL_ERROR" in str(e), e
+        try:
+            await asyncio.wait_for(drone.log_files.get_entries(), 10)
+            raise AssertionError("logs listed")
+        except LogFilesError as e:
+            assert "NO_LOGFILES" in str(e), e
+
+    asyncio.run(asyncio.wait_for(use(), 90))

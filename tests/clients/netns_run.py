@@ -4,7 +4,12 @@ started in (`unshare -n`), watching over the GCS link with pymavlink.
 Prints one JSON object: the example's exit status and output, and what the
 vehicle did (track, attitude, modes, texts), in vehicle time.
 
-    unshare -n python netns_run.py --sitl BIN --example FILE [--timeout S]
+    unshare -n python netns_run.py --sitl BIN --example FILE [--timeout S] [--server]
+
+--server: start MAVSDK's own mavsdk_server first (gRPC port 50051, MAVLink
+udpin://0.0.0.0:14540), for examples that connect to a running server
+(`System(mavsdk_server_address="localhost", port=50051)`: then the
+example's own system_address is not used).
 """
 
 import argparse
@@ -25,10 +30,17 @@ def main():
     ap.add_argument("--sitl", required=True, help="the omni-sitl binary")
     ap.add_argument("--example", required=True, help="the client example to run")
     ap.add_argument("--timeout", type=float, default=150.0, help="wall-time limit of the example, s")
+    ap.add_argument("--server", action="store_true", help="start mavsdk_server on 50051 for the example")
     args = ap.parse_args()
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     sitl = subprocess.Popen([args.sitl, "run", "--speed", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     seen = {"track": [], "attitude": [], "modes": [], "texts": []}
+    server = None
+    if args.server:
+        import mavsdk_grpc
+        exe = Path(mavsdk_grpc.__file__).resolve().parent / "bin" / "mavsdk_server"
+        server = subprocess.Popen([str(exe), "-p", "50051", "udpin://0.0.0.0:14540"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         watch = omnigcs.connect("udpin:127.0.0.1:14550", timeout=10.0, verbose=False)
         stop = threading.Event()
@@ -63,8 +75,10 @@ def main():
         stop.set()
         thread.join(timeout=2)
     finally:
-        sitl.terminate()
-        sitl.wait(timeout=5)
+        for proc in (server, sitl):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=5)
     print(json.dumps({"rc": rc, "output": out, **seen}))
 
 

@@ -14,8 +14,10 @@
 
 mod commands;
 pub mod framing;
+pub mod ftp;
 pub mod geo;
 pub mod identity;
+pub mod logs;
 pub mod mission;
 pub mod offboard;
 pub mod param;
@@ -85,6 +87,7 @@ const REFUSAL_TELL_S: f64 = 5.0;
 struct LinkState {
     streams: streams::Schedule,
     params: param::ListTransfer,
+    ftp: ftp::Ftp,
     sequence: u8,
     /// When a dropped frame was last told in a STATUSTEXT, s (sim time).
     refusal_told: f64,
@@ -97,6 +100,7 @@ impl Default for LinkState {
         LinkState {
             streams: streams::Schedule::default(),
             params: param::ListTransfer::default(),
+            ftp: ftp::Ftp::default(),
             sequence: 0,
             refusal_told: f64::NEG_INFINITY,
             unreadable_told: f64::NEG_INFINITY,
@@ -275,6 +279,28 @@ impl Gateway {
             M::PARAM_REQUEST_LIST(m) if for_us(m.target_system, m.target_component) => {
                 self.links[link].params.start();
                 vec![]
+            }
+            M::LOG_REQUEST_LIST(LOG_REQUEST_LIST_DATA {
+                target_system: s,
+                target_component: c,
+                ..
+            })
+            | M::LOG_REQUEST_DATA(LOG_REQUEST_DATA_DATA {
+                target_system: s,
+                target_component: c,
+                ..
+            })
+            | M::LOG_ERASE(LOG_ERASE_DATA {
+                target_system: s,
+                target_component: c,
+            })
+            | M::LOG_REQUEST_END(LOG_REQUEST_END_DATA {
+                target_system: s,
+                target_component: c,
+            }) if for_us(*s, *c) => logs::handle(msg).unwrap_or_default(),
+            M::FILE_TRANSFER_PROTOCOL(m) if for_us(m.target_system, m.target_component) => {
+                let to = (from.system_id, from.component_id);
+                self.links[link].ftp.handle(m, to, fc.params())
             }
             M::PARAM_REQUEST_READ(m) if for_us(m.target_system, m.target_component) => {
                 param::read(m, fc.params())

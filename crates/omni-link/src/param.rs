@@ -42,7 +42,7 @@ pub const HASH_CHECK: &str = "_HASH_CHECK";
 
 /// One step of the CRC-32 PX4 and QGroundControl hash parameters with:
 /// the reflected 0xEDB88320 table, no initial or final inversion.
-fn crc32_part(mut crc: u32, bytes: &[u8]) -> u32 {
+pub(crate) fn crc32_part(mut crc: u32, bytes: &[u8]) -> u32 {
     for &b in bytes {
         let mut c = (crc ^ u32::from(b)) & 0xff;
         for _ in 0..8 {

@@ -1,0 +1,465 @@
+//! MAVLink FTP (FILE_TRANSFER_PROTOCOL) over a small read-only file system:
+//!
+//! ```text
+//! /                   the root
+//! /logs/              flight logs (empty: none are written on board yet)
+//! /parameters.params  the parameters now, in QGroundControl's file format
+//! ```
+//!
+//! As PX4's server: list, open, read, burst read, CRC32, terminate and reset
+//! sessions; writes are refused (FileProtected), unknown paths get
+//! FileNotFound at once (MAVProxy asks for `@PARAM/param.pck` at connect and
+//! waited 11 s for an answer), unknown opcodes UnknownCommand. Each reply's
+//! sequence number is the request's plus one, addressed to its sender.
+
+use mavlink::common::*;
+use omni_control::params::{ParamType, Params};
+
+use crate::identity::SYSTEM_ID;
+use crate::param::crc32_part;
+
+/// Bytes of data a payload carries.
+const DATA: usize = 239;
+/// Open files at once.
+const SESSIONS: usize = 4;
+/// Payloads in one burst (a client asks for the rest with another).
+const BURST: usize = 64;
+
+/// Operations (MAVLink FTP opcodes).
+mod op {
+    pub const TERMINATE_SESSION: u8 = 1;
+    pub const RESET_SESSIONS: u8 = 2;
+    pub const LIST_DIRECTORY: u8 = 3;
+    pub const OPEN_FILE_RO: u8 = 4;
+    pub const READ_FILE: u8 = 5;
+    pub const CREATE_FILE: u8 = 6;
+    pub const CALC_FILE_CRC32: u8 = 14;
+    pub const BURST_READ_FILE: u8 = 15;
+    pub const ACK: u8 = 128;
+    pub const NAK: u8 = 129;
+}
+
+/// NAK error codes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Nak {
+    InvalidDataSize = 3,
+    InvalidSession = 4,
+    NoSessionsAvailable = 5,
+    EndOfFile = 6,
+    UnknownCommand = 7,
+    FileProtected = 9,
+    FileNotFound = 10,
+}
+
+/// A request's header fields and data.
+#[derive(Debug, Clone, PartialEq)]
+struct Request {
+    seq: u16,
+    session: u8,
+    opcode: u8,
+    offset: u32,
+    size: u8,
+    data: Vec<u8>,
+}
+
+impl Request {
+    /// The header of a payload (seq, session, opcode, size, req_opcode,
+    /// burst_complete, padding, offset) and its data.
+    fn parse(p: &[u8; 251]) -> Request {
+        let size = p[4];
+        Request {
+            seq: u16::from_le_bytes([p[0], p[1]]),
+            session: p[2],
+            opcode: p[3],
+            offset: u32::from_le_bytes([p[8], p[9], p[10], p[11]]),
+            size,
+            data: p[12..12 + usize::from(size).min(DATA)].to_vec(),
+        }
+    }
+
+    /// The path in the data (up to a NUL).
+    fn path(&self) -> String {
+        let end = self
+            .data
+            .iter()
+            .position(|b| *b == 0)
+            .unwrap_or(self.data.len());
+        String::from_utf8_lossy(&self.data[..end]).into_owned()
+    }
+}
+
+/// What a path names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Node {
+    Root,
+    Logs,
+    Parameters,
+}
+
+/// The node of a path ("/", "", "/logs/", "parameters.params", ...).
+fn node(path: &str) -> Option<Node> {
+    match path.trim_matches('/') {
+        "" | "." => Some(Node::Root),
+        "logs" => Some(Node::Logs),
+        PARAMETERS => Some(Node::Parameters),
+        _ => None,
+    }
+}
+
+/// The parameter file's name.
+const PARAMETERS: &str = "parameters.params";
+
+/// The parameters in QGroundControl's file format: vehicle id, component
+/// id, name, value, MAV_PARAM_TYPE, tab-separated.
+pub fn parameters_file(p: &Params) -> Vec<u8> {
+    let mut s = String::from(
+        "# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n",
+    );
+    for (spec, value) in p.iter() {
+        let (v, ty) = match spec.ty {
+            ParamType::Float => (format!("{:.18}", value as f32), 9),
+            ParamType::Int => (format!("{}", value as i64), 6),
+        };
+        s.push_str(&format!("{SYSTEM_ID}\t1\t{}\t{v}\t{ty}\n", spec.name));
+    }
+    s.into_bytes()
+}
+
+/// A directory's entries as FTP lists them ("F<name>\t<size>", "D<name>").
+fn entries(n: Node, p: &Params) -> Vec<String> {
+    match n {
+        Node::Root => vec![
+            "Dlogs".to_string(),
+            format!("F{PARAMETERS}\t{}", parameters_file(p).len()),
+        ],
+        Node::Logs | Node::Parameters => Vec::new(),
+    }
+}
+
+/// The FTP server of one link: its open files (the content as opened),
+/// each under the session number its OpenFileRO carried. Echoing the
+/// client's number serves both kinds of client: MAVSDK uses the number an
+/// ACK gives, MAVProxy routes replies by the number it chose.
+#[derive(Debug, Clone, Default)]
+pub struct Ftp {
+    sessions: Vec<(u8, Vec<u8>)>,
+}
+
+impl Ftp {
+    /// The replies to one FILE_TRANSFER_PROTOCOL (a burst read: several).
+    pub fn handle(
+        &mut self,
+        m: &FILE_TRANSFER_PROTOCOL_DATA,
+        to: (u8, u8),
+        p: &Params,
+    ) -> Vec<MavMessage> {
+        let r = Request::parse(&m.payload);
+        let reply = |body: Result<(u8, u32, Vec<u8>), Nak>| frame(&r, r.seq, to, body, false);
+        match r.opcode {
+            op::LIST_DIRECTORY => vec![reply(list(&r, p))],
+            op::OPEN_FILE_RO => vec![reply(self.open(&r, p))],
+            op::READ_FILE => vec![reply(self.read(&r, r.offset))],
+            op::BURST_READ_FILE => self.burst(&r, to),
+            op::CALC_FILE_CRC32 => vec![reply(crc(&r, p))],
+            op::TERMINATE_SESSION => vec![reply(self.terminate(&r))],
+            op::RESET_SESSIONS => {
+                self.sessions.clear();
+                vec![reply(Ok((r.session, 0, Vec::new())))]
+            }
+            o if (op::CREATE_FILE..=13).contains(&o) => vec![reply(Err(Nak::FileProtected))],
+            _ => vec![reply(Err(Nak::UnknownCommand))],
+        }
+    }
+
+    fn open(&mut self, r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
+        let content = match node(&r.path()) {
+            Some(Node::Parameters) => parameters_file(p),
+            _ => return Err(Nak::FileNotFound),
+        };
+        let size = (content.len() as u32).to_le_bytes().to_vec();
+        // The same number again opens afresh.
+        self.sessions.retain(|(id, _)| *id != r.session);
+        if self.sessions.len() >= SESSIONS {
+            return Err(Nak::NoSessionsAvailable);
+        }
+        self.sessions.push((r.session, content));
+        Ok((r.session, 0, size))
+    }
+
+    /// `size` bytes (at most a payload's) of an open file from `offset`.
+    fn read(&self, r: &Request, offset: u32) -> Result<(u8, u32, Vec<u8>), Nak> {
+        let file = self.file(r.session)?;
+        let start = offset as usize;
+        if start >= file.len() {
+            return Err(Nak::EndOfFile);
+        }
+        let want = if r.size == 0 {
+            DATA
+        } else {
+            usize::from(r.size).min(DATA)
+        };
+        let end = (start + want).min(file.len());
+        Ok((r.session, offset, file[start..end].to_vec()))
+    }
+
+    /// The rest of a file from the offset, a payload each (at most
+    /// [`BURST`]), the last marked burst_complete; a NAK EndOfFile when
+    /// nothing is left. Sequence numbers go on from the request's.
+    fn burst(&self, r: &Request, to: (u8, u8)) -> Vec<MavMessage> {
+        let mut out = Vec::new();
+        let mut offset = r.offset;
+        for k in 0..BURST {
+            let seq = r.seq.wrapping_add(k as u16);
+            match self.read(r, offset) {
+                Ok((session, at, data)) => {
+                    let len = self.file(session).map_or(0, Vec::len);
+                    let last = at as usize + data.len() >= len || k + 1 == BURST;
+                    offset = at + data.len() as u32;
+                    out.push(frame(r, seq, to, Ok((session, at, data)), last));
+                    if last {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    out.push(frame(r, seq, to, Err(e), true));
+                    break;
+                }
+            }
+        }
+        out
+    }
+
+    fn terminate(&mut self, r: &Request) -> Result<(u8, u32, Vec<u8>), Nak> {
+        self.file(r.session)?;
+        self.sessions.retain(|(id, _)| *id != r.session);
+        Ok((r.session, 0, Vec::new()))
+    }
+
+    fn file(&self, session: u8) -> Result<&Vec<u8>, Nak> {
+        self.sessions
+            .iter()
+            .find(|(id, _)| *id == session)
+            .map(|(_, f)| f)
+            .ok_or(Nak::InvalidSession)
+    }
+}
+
+/// ListDirectory: the entries from index `offset` that fit in a payload,
+/// each NUL-terminated; EndOfFile past the last.
+fn list(r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
+    let n = node(&r.path()).ok_or(Nak::FileNotFound)?;
+    if n == Node::Parameters {
+        return Err(Nak::FileNotFound);
+    }
+    let mut data = Vec::new();
+    for e in entries(n, p).iter().skip(r.offset as usize) {
+        if data.len() + e.len() + 1 > DATA {
+            break;
+        }
+        data.extend_from_slice(e.as_bytes());
+        data.push(0);
+    }
+    if data.is_empty() {
+        return Err(Nak::EndOfFile);
+    }
+    Ok((r.session, r.offset, data))
+}
+
+/// CalcFileCRC32: PX4's CRC-32 (as its parameter hash) of a whole file.
+fn crc(r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
+    match node(&r.path()) {
+        Some(Node::Parameters) => {
+            let c = crc32_part(0, &parameters_file(p));
+            Ok((r.session, 0, c.to_le_bytes().to_vec()))
+        }
+        Some(_) => Err(Nak::InvalidDataSize),
+        None => Err(Nak::FileNotFound),
+    }
+}
+
+/// A reply to `r` (sequence number `seq` + 1): ACK with (session, offset,
+/// data), or NAK with its code.
+fn frame(
+    r: &Request,
+    seq: u16,
+    to: (u8, u8),
+    body: Result<(u8, u32, Vec<u8>), Nak>,
+    burst_complete: bool,
+) -> MavMessage {
+    let (opcode, session, offset, data) = match body {
+        Ok((session, offset, data)) => (op::ACK, session, offset, data),
+        Err(e) => (op::NAK, r.session, 0, vec![e as u8]),
+    };
+    let mut payload = [0u8; 251];
+    payload[0..2].copy_from_slice(&seq.wrapping_add(1).to_le_bytes());
+    payload[2] = session;
+    payload[3] = opcode;
+    payload[4] = data.len() as u8;
+    payload[5] = r.opcode;
+    payload[6] = u8::from(burst_complete);
+    payload[8..12].copy_from_slice(&offset.to_le_bytes());
+    payload[12..12 + data.len()].copy_from_slice(&data);
+    MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+        target_network: 0,
+        target_system: to.0,
+        target_component: to.1,
+        payload,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A request payload: seq, session, opcode, size, offset, data.
+    fn request(
+        seq: u16,
+        session: u8,
+        opcode: u8,
+        offset: u32,
+        data: &[u8],
+    ) -> FILE_TRANSFER_PROTOCOL_DATA {
+        let mut payload = [0u8; 251];
+        payload[0..2].copy_from_slice(&seq.to_le_bytes());
+        payload[2] = session;
+        payload[3] = opcode;
+        payload[4] = data.len() as u8;
+        payload[8..12].copy_from_slice(&offset.to_le_bytes());
+        payload[12..12 + data.len()].copy_from_slice(data);
+        FILE_TRANSFER_PROTOCOL_DATA {
+            target_network: 0,
+            target_system: 1,
+            target_component: 1,
+            payload,
+        }
+    }
+
+    /// (seq, session, opcode, req_opcode, burst_complete, offset, data).
+    fn reply(m: &MavMessage) -> (u16, u8, u8, u8, u8, u32, Vec<u8>) {
+        let MavMessage::FILE_TRANSFER_PROTOCOL(f) = m else {
+            panic!("{m:?}")
+        };
+        assert_eq!((f.target_system, f.target_component), (255, 190));
+        let p = &f.payload;
+        let size = usize::from(p[4]);
+        (
+            u16::from_le_bytes([p[0], p[1]]),
+            p[2],
+            p[3],
+            p[5],
+            p[6],
+            u32::from_le_bytes([p[8], p[9], p[10], p[11]]),
+            p[12..12 + size].to_vec(),
+        )
+    }
+
+    const GCS: (u8, u8) = (255, 190);
+
+    #[test]
+    fn lists_the_root_and_nak_unknown_paths_and_opcodes_at_once() {
+        let (mut ftp, p) = (Ftp::default(), Params::default());
+        let out = ftp.handle(&request(7, 0, op::LIST_DIRECTORY, 0, b"/"), GCS, &p);
+        let (seq, _, opcode, req, _, _, data) = reply(&out[0]);
+        assert_eq!((seq, opcode, req), (8, op::ACK, op::LIST_DIRECTORY));
+        let size = parameters_file(&p).len();
+        assert_eq!(data, format!("Dlogs\0F{PARAMETERS}\t{size}\0").into_bytes());
+        // Past the last entry, and the empty logs folder: end of file.
+        for (path, offset) in [(&b"/"[..], 2), (b"/logs", 0), (b"logs/", 0)] {
+            let out = ftp.handle(&request(1, 0, op::LIST_DIRECTORY, offset, path), GCS, &p);
+            assert_eq!(reply(&out[0]).6, vec![Nak::EndOfFile as u8]);
+        }
+        for (opcode, path, nak) in [
+            (
+                op::OPEN_FILE_RO,
+                &b"@PARAM/param.pck?withdefaults=1"[..],
+                Nak::FileNotFound,
+            ),
+            (op::LIST_DIRECTORY, b"/fs/microsd", Nak::FileNotFound),
+            (op::CREATE_FILE, b"/x", Nak::FileProtected),
+            (42, b"", Nak::UnknownCommand),
+            (op::READ_FILE, b"", Nak::InvalidSession),
+        ] {
+            let out = ftp.handle(&request(3, 0, opcode, 0, path), GCS, &p);
+            let (seq, _, code, req, _, _, data) = reply(&out[0]);
+            assert_eq!((out.len(), seq, code, req), (1, 4, op::NAK, opcode));
+            assert_eq!(data, vec![nak as u8], "{opcode}");
+        }
+    }
+
+    #[test]
+    fn a_file_read_in_pieces_and_in_a_burst_is_the_file() {
+        let (mut ftp, p) = (Ftp::default(), Params::default());
+        let file = parameters_file(&p);
+        assert!(String::from_utf8_lossy(&file).contains("1\t1\tPOS_KP\t108.0"));
+        let out = ftp.handle(
+            &request(0, 0, op::OPEN_FILE_RO, 0, b"/parameters.params"),
+            GCS,
+            &p,
+        );
+        let (_, session, opcode, _, _, _, size) = reply(&out[0]);
+        assert_eq!(opcode, op::ACK);
+        assert_eq!(size, (file.len() as u32).to_le_bytes().to_vec());
+        // Read 100 bytes at a time until end of file.
+        let (mut got, mut offset) = (Vec::new(), 0u32);
+        loop {
+            let mut r = request(9, session, op::READ_FILE, offset, &[]);
+            r.payload[4] = 100;
+            let (_, _, code, _, _, at, data) = reply(&ftp.handle(&r, GCS, &p)[0]);
+            if code == op::NAK {
+                assert_eq!(data, vec![Nak::EndOfFile as u8]);
+                break;
+            }
+            assert_eq!(at, offset);
+            offset += data.len() as u32;
+            got.extend(data);
+        }
+        assert_eq!(got, file);
+        // A burst: every payload full but the last, which completes it.
+        let out = ftp.handle(&request(20, session, op::BURST_READ_FILE, 0, &[]), GCS, &p);
+        let parts: Vec<_> = out.iter().map(reply).collect();
+        let burst: Vec<u8> = parts.iter().flat_map(|r| r.6.clone()).collect();
+        assert_eq!(burst, file);
+        assert!(parts[..parts.len() - 1]
+            .iter()
+            .all(|r| r.4 == 0 && r.6.len() == DATA));
+        assert_eq!(parts.last().map(|r| r.4), Some(1));
+        assert_eq!(
+            parts.iter().map(|r| r.0).collect::<Vec<_>>(),
+            (21..21 + parts.len() as u16).collect::<Vec<_>>()
+        );
+        // The CRC, then the session closed: reads refused.
+        let out = ftp.handle(
+            &request(30, 0, op::CALC_FILE_CRC32, 0, b"parameters.params"),
+            GCS,
+            &p,
+        );
+        assert_eq!(
+            reply(&out[0]).6,
+            crc32_part(0, &file).to_le_bytes().to_vec()
+        );
+        let out = ftp.handle(
+            &request(31, session, op::TERMINATE_SESSION, 0, &[]),
+            GCS,
+            &p,
+        );
+        assert_eq!(reply(&out[0]).2, op::ACK);
+        let out = ftp.handle(&request(32, session, op::READ_FILE, 0, &[]), GCS, &p);
+        assert_eq!(reply(&out[0]).6, vec![Nak::InvalidSession as u8]);
+    }
+
+    #[test]
+    fn sessions_run_out_and_a_reset_frees_them() {
+        let (mut ftp, p) = (Ftp::default(), Params::default());
+        let open = |s: u8| request(0, s, op::OPEN_FILE_RO, 0, b"parameters.params");
+        for s in 0..SESSIONS as u8 {
+            let (_, session, code, ..) = reply(&ftp.handle(&open(s + 70), GCS, &p)[0]);
+            assert_eq!((session, code), (s + 70, op::ACK), "the client's number");
+        }
+        // The same number again reopens; a fifth is refused.
+        assert_eq!(reply(&ftp.handle(&open(70), GCS, &p)[0]).2, op::ACK);
+        let full = reply(&ftp.handle(&open(9), GCS, &p)[0]);
+        assert_eq!(full.6, vec![Nak::NoSessionsAvailable as u8]);
+        ftp.handle(&request(0, 0, op::RESET_SESSIONS, 0, &[]), GCS, &p);
+        assert_eq!(reply(&ftp.handle(&open(9), GCS, &p)[0]).2, op::ACK);
+    }
+}
