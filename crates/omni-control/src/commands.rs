@@ -49,6 +49,13 @@ impl<const N: usize> FlightController<N> {
             Command::SetHome(at) => self.set_home(at),
             Command::ChangeSpeed(speed) => self.change_speed(speed),
             Command::Orbit(request) => self.start_orbit(&request),
+            Command::Sticks(s) => {
+                if !s.valid() {
+                    return Denied("stick input out of range or not finite".into());
+                }
+                self.commander.sticks = Some((s, self.t));
+                Accepted
+            }
         }
     }
 

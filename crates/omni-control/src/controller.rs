@@ -14,7 +14,9 @@ use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::mission::MissionPlan;
-use crate::navigator::{Done, NavContext, NavSettings, Navigator, Orbit, YawBehaviour};
+use crate::navigator::{
+    Done, NavContext, NavSettings, Navigator, Orbit, StickLimits, YawBehaviour,
+};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
@@ -32,8 +34,12 @@ macro_rules! context {
             estimate: $fc.estimator.estimate(),
             home: $fc.commander.home,
             reference_position: $fc.pos_ref.position,
+            reference_velocity: $fc.pos_ref.velocity,
             reference_attitude: $fc.att_ref.attitude,
             offboard: $fc.commander.offboard.as_ref().map(|(sp, _)| sp),
+            sticks: $fc
+                .commander
+                .sticks_fresh($fc.t, p.get(params::COM_RC_LOSS_T)),
             settings: NavSettings {
                 takeoff_alt: p.get(params::MIS_TAKEOFF_ALT),
                 land_speed: p.get(params::MPC_LAND_SPEED),
@@ -41,6 +47,14 @@ macro_rules! context {
                 return_alt: p.get(params::RTL_RETURN_ALT),
                 orbit_yaw: YawBehaviour::from_mavlink(p.get(params::MC_ORBIT_YAW_MOD) as u32)
                     .unwrap_or(YawBehaviour::FrontToCentre),
+                position_omega: p.get(params::REF_POS_W),
+                sticks: StickLimits {
+                    speed: p.get(params::REF_VEL_MAX),
+                    climb: p.get(params::MPC_Z_VEL_MAX_UP),
+                    descent: p.get(params::MPC_Z_VEL_MAX_DN),
+                    yaw_rate: p.get(params::MPC_MAN_Y_MAX).to_radians(),
+                    tilt: p.get(params::MPC_MAN_TILT_MAX).to_radians(),
+                },
             },
         }
     }};
@@ -251,6 +265,10 @@ impl<const N: usize> FlightController<N> {
         }
         let action = self.commander.failsafes.link_loss(t, &l, &mut self.log);
         self.failsafe(action, "link loss");
+        let c = &mut self.commander;
+        let fresh = c.sticks_fresh(t, l.sticks_timeout).is_some();
+        let action = c.failsafes.manual_loss(c.mode, fresh, &l, &mut self.log);
+        self.failsafe(action, "manual control loss");
         let (position, c) = (self.estimator.estimate().position, &mut self.commander);
         let action = c.failsafes.geofence(&position, &c.home, &l, &mut self.log);
         self.failsafe(action, "geofence");

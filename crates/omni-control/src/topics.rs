@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use omni_model::{RotorVector, Wrench};
 
 use crate::mission::MissionPlan;
+use crate::navigator::manual::Sticks;
 use crate::navigator::orbit::OrbitRequest;
 use crate::setpoint::{Rotation, Setpoint, Translation};
 
@@ -91,6 +92,8 @@ pub enum Command {
     ChangeSpeed(Option<f64>),
     /// Orbit a circle (MAV_CMD_DO_ORBIT); what it leaves out is kept.
     Orbit(OrbitRequest),
+    /// Stick input, fresh now (MANUAL_CONTROL): flies POSCTL.
+    Sticks(Sticks),
 }
 
 /// The answer to a command (maps onto MAV_RESULT).

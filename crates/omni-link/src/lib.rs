@@ -18,6 +18,7 @@ pub mod ftp;
 pub mod geo;
 pub mod identity;
 pub mod logs;
+pub mod manual;
 pub mod mission;
 pub mod offboard;
 pub mod param;
@@ -298,6 +299,14 @@ impl Gateway {
                 target_system: s,
                 target_component: c,
             }) if for_us(*s, *c) => logs::handle(msg).unwrap_or_default(),
+            M::MANUAL_CONTROL(m) if for_our_system(m.target) => {
+                use omni_control::{Command, CommandResult as R};
+                let why = match manual::sticks(m).map(|s| fc.command(Command::Sticks(s))) {
+                    Ok(R::Accepted) => return vec![],
+                    Ok(R::Denied(why) | R::TemporarilyRejected(why)) | Err(why) => why,
+                };
+                self.offboard.refuse(t, "manual control", &why)
+            }
             M::FILE_TRANSFER_PROTOCOL(m) if for_us(m.target_system, m.target_component) => {
                 let to = (from.system_id, from.component_id);
                 self.links[link].ftp.handle(m, to, fc.params())

@@ -75,7 +75,7 @@ impl Offboard {
     /// A refusal's STATUSTEXT, at most once per [`REFUSAL_TELL_S`] (setpoints
     /// stream at tens of hertz).
     /// Throttled per kind of message refused ("position target", ...).
-    fn refuse(&mut self, t: f64, kind: &'static str, why: &str) -> Vec<MavMessage> {
+    pub(crate) fn refuse(&mut self, t: f64, kind: &'static str, why: &str) -> Vec<MavMessage> {
         match self.told.iter_mut().find(|(k, _)| *k == kind) {
             Some((_, at)) if t - *at < REFUSAL_TELL_S => return vec![],
             Some((_, at)) => *at = t,

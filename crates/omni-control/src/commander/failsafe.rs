@@ -32,6 +32,12 @@ impl FailsafeAction {
         }
     }
 
+    /// PX4's NAV_RCL_ACT: 0 none, 1 hold, 2 return, 3 land (5 terminate
+    /// and 6 lockdown are not offered).
+    pub fn from_nav_rcl_act(v: i32) -> FailsafeAction {
+        FailsafeAction::from_nav_dll_act(v)
+    }
+
     /// PX4's GF_ACTION: 0 none, 1 warn, 2 hold, 3 return, 5 land.
     pub fn from_gf_action(v: i32) -> FailsafeAction {
         match v {
@@ -81,6 +87,10 @@ pub struct FailsafeLimits {
     pub fence_vertical: f64,
     /// GF_ACTION.
     pub fence_action: FailsafeAction,
+    /// COM_RC_LOSS_T, s.
+    pub sticks_timeout: f64,
+    /// NAV_RCL_ACT.
+    pub sticks_action: FailsafeAction,
 }
 
 /// Failsafe state.
@@ -92,6 +102,8 @@ pub struct Failsafes {
     link_last: f64,
     link_lost: bool,
     fence_breached: bool,
+    /// Sticks have flown POSCTL since they were last lost.
+    sticks_flying: bool,
 }
 
 impl Failsafes {
@@ -164,6 +176,32 @@ impl Failsafes {
         l.link_action
     }
 
+    /// Sticks that flew POSCTL gone stale (COM_RC_LOSS_T): NAV_RCL_ACT, once
+    /// per loss. Sticks are read in POSCTL only, so only there are they
+    /// missed (PX4 also acts in other modes unless COM_RCL_EXCEPT says not).
+    #[inline]
+    pub fn manual_loss(
+        &mut self,
+        mode: Mode,
+        fresh: bool,
+        l: &FailsafeLimits,
+        log: &mut Log,
+    ) -> FailsafeAction {
+        if mode != Mode::Hold {
+            self.sticks_flying = false;
+            return FailsafeAction::None;
+        }
+        if fresh {
+            self.sticks_flying = true;
+            return FailsafeAction::None;
+        }
+        if !std::mem::take(&mut self.sticks_flying) {
+            return FailsafeAction::None;
+        }
+        log.say(true, "failsafe: manual control lost");
+        l.sticks_action
+    }
+
     /// Whether the vehicle is outside the geofence now (as last checked).
     pub fn fence_breached(&self) -> bool {
         self.fence_breached
@@ -208,7 +246,41 @@ mod tests {
             fence_horizontal: 5.0,
             fence_vertical: 10.0,
             fence_action: FailsafeAction::Land,
+            sticks_timeout: 0.5,
+            sticks_action: FailsafeAction::Return,
         }
+    }
+
+    #[test]
+    fn stale_sticks_that_flew_posctl_return_once() {
+        let (mut f, mut log, l) = (Failsafes::default(), Log::default(), limits());
+        // Never flown by sticks: nothing to lose.
+        assert_eq!(
+            f.manual_loss(Mode::Hold, false, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert_eq!(
+            f.manual_loss(Mode::Hold, true, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert_eq!(
+            f.manual_loss(Mode::Hold, false, &l, &mut log),
+            FailsafeAction::Return
+        );
+        assert_eq!(
+            f.manual_loss(Mode::Hold, false, &l, &mut log),
+            FailsafeAction::None
+        );
+        // Sticks streaming in another mode are not flying it.
+        f.manual_loss(Mode::Loiter, true, &l, &mut log);
+        assert_eq!(
+            f.manual_loss(Mode::Loiter, false, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert!(log
+            .take()
+            .iter()
+            .any(|e| e.text.contains("manual control lost")));
     }
 
     #[test]

@@ -9,6 +9,7 @@ pub mod land_detector;
 use nalgebra::Vector3;
 
 use crate::estimator::Estimate;
+use crate::navigator::Sticks;
 use crate::params::limits::ARM_MAX_RATE;
 use crate::setpoint::Setpoint;
 use crate::topics::Mode;
@@ -30,6 +31,8 @@ pub struct Commander {
     pub home_fixed: bool,
     /// The last offboard setpoint and when it came, s.
     pub offboard: Option<(Setpoint, f64)>,
+    /// The last stick input and when it came, s.
+    pub sticks: Option<(Sticks, f64)>,
     /// Failsafe state.
     pub failsafes: Failsafes,
 }
@@ -43,6 +46,7 @@ impl Default for Commander {
             home: Vector3::zeros(),
             home_fixed: false,
             offboard: None,
+            sticks: None,
             failsafes: Failsafes::default(),
         }
     }
@@ -53,6 +57,15 @@ impl Commander {
     #[inline]
     pub fn offboard_fresh(&self, t: f64, timeout: f64) -> bool {
         self.offboard.is_some_and(|(_, at)| t - at <= timeout)
+    }
+
+    /// The stick input if at most `timeout` s old at `t`, s.
+    #[inline]
+    pub fn sticks_fresh(&self, t: f64, timeout: f64) -> Option<&Sticks> {
+        self.sticks
+            .as_ref()
+            .filter(|(_, at)| t - at <= timeout)
+            .map(|(s, _)| s)
     }
 
     /// Why the vehicle is moving too much to arm (speed above `max_speed`

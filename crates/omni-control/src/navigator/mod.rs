@@ -5,6 +5,7 @@
 //! mission.
 
 pub mod land;
+pub mod manual;
 pub mod mission;
 pub mod orbit;
 pub mod rtl;
@@ -18,6 +19,7 @@ use crate::estimator::Estimate;
 use crate::setpoint::{Rotation, Setpoint, Translation};
 use crate::topics::{Log, Mode, Targets};
 
+pub use manual::{Manual, StickLimits, Sticks};
 pub use mission::MissionExecutor;
 pub use orbit::{Orbit, OrbitRequest, YawBehaviour};
 pub use rtl::Rtl;
@@ -36,10 +38,14 @@ pub struct NavContext<'a> {
     pub home: Vector3<f64>,
     /// Where the position reference is, NED, m.
     pub reference_position: Vector3<f64>,
+    /// How fast the position reference moves, NED, m/s.
+    pub reference_velocity: Vector3<f64>,
     /// The attitude reference, body FRD to NED.
     pub reference_attitude: UnitQuaternion<f64>,
     /// The offboard setpoint in force (OFFBOARD).
     pub offboard: Option<&'a Setpoint>,
+    /// The stick input, while fresh (COM_RC_LOSS_T).
+    pub sticks: Option<&'a Sticks>,
     /// Settings from parameters.
     pub settings: NavSettings,
 }
@@ -57,6 +63,10 @@ pub struct NavSettings {
     pub return_alt: f64,
     /// MC_ORBIT_YAW_MOD: the yaw of an orbit that gives none.
     pub orbit_yaw: YawBehaviour,
+    /// REF_POS_W: the position reference's bandwidth, rad/s.
+    pub position_omega: f64,
+    /// Position mode's stick limits.
+    pub sticks: StickLimits,
 }
 
 /// A mode's work that ends in something the commander must act on.
@@ -66,6 +76,28 @@ pub enum Done {
     TakeoffComplete(Vector3<f64>),
     /// Touchdown: disarm.
     Landed,
+}
+
+impl Navigator {
+    /// POSCTL: the sticks while fresh; when they go stale, a stop and hold
+    /// where the vehicle comes to rest (the RC-loss failsafe acts beside).
+    fn sticks(&mut self, c: &NavContext) {
+        let t = &mut self.targets;
+        match (c.sticks, &mut self.manual) {
+            (Some(s), manual) => {
+                manual
+                    .get_or_insert_with(|| Manual::start(c))
+                    .step(s, &c.settings.sticks, c, t);
+            }
+            (None, manual @ Some(_)) => {
+                *manual = None;
+                let stop = c.reference_position + c.reference_velocity / c.settings.position_omega;
+                t.translation = Translation::hold_at(stop);
+                t.rotation = Rotation::Attitude(c.reference_attitude);
+            }
+            (None, None) => {}
+        }
+    }
 }
 
 /// Level at the yaw of an attitude (for takeoff, landing and return).
@@ -90,6 +122,8 @@ pub struct Navigator {
     pub mission: MissionExecutor,
     /// The orbit flown in Orbit mode (None in other modes).
     pub orbit: Option<Orbit>,
+    /// Position mode flown by sticks (None while they are not in use).
+    pub manual: Option<Manual>,
 }
 
 impl Navigator {
@@ -98,6 +132,7 @@ impl Navigator {
         if mode != Mode::Orbit {
             self.orbit = None;
         }
+        self.manual = None;
         let t = &mut self.targets;
         match mode {
             Mode::Orbit => {
@@ -130,7 +165,11 @@ impl Navigator {
     ) -> (Option<Wrench>, Option<Done>) {
         let t = &mut self.targets;
         let done = match mode {
-            Mode::Hold | Mode::Loiter => None,
+            Mode::Hold => {
+                self.sticks(c);
+                None
+            }
+            Mode::Loiter => None,
             Mode::Orbit => {
                 if let Some(o) = &mut self.orbit {
                     o.step(c, t);

@@ -238,14 +238,18 @@ mod tests {
             estimate: e,
             home: Vector3::zeros(),
             reference_position: p,
+            reference_velocity: Vector3::zeros(),
             reference_attitude: q,
             offboard: None,
+            sticks: None,
             settings: NavSettings {
                 takeoff_alt: 2.0,
                 land_speed: 0.5,
                 touchdown_time: 0.5,
                 return_alt: 5.0,
                 orbit_yaw: YawBehaviour::FrontToCentre,
+                position_omega: 3.0,
+                sticks: Default::default(),
             },
         }
     }

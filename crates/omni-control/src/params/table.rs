@@ -86,6 +86,15 @@ parameters! {
     COM_ACT_FAIL_ACT: i32 = 2, [0, 3], "", "after a double rotor failure, once turned: 0 none, 1 hold, 2 land, 3 return";
     MC_ORBIT_RAD_MAX: f64 = 1000.0, [1.0, 10000.0], "m", "largest orbit radius (DO_ORBIT's are clipped to it, as PX4)";
     MC_ORBIT_YAW_MOD: i32 = 0, [0, 4], "", "yaw of an orbit that gives none: 0 front to centre, 1 initial heading, 2 uncontrolled, 3 front tangent, 4 yaw stick (none here: kept)";
+    COM_RC_LOSS_T: f64 = 0.5, [0.0, 35.0], "s", "stick input (MANUAL_CONTROL) older than this is lost";
+    NAV_RCL_ACT: i32 = 2, [0, 3], "", "on stick input lost in POSCTL: 0 none, 1 hold, 2 return, 3 land";
+    MPC_Z_VEL_MAX_UP: f64 = 3.0, [0.5, 8.0], "m/s", "climb rate at full throttle stick (POSCTL)";
+    MPC_Z_VEL_MAX_DN: f64 = 1.5, [0.5, 4.0], "m/s", "descent rate at zero throttle stick (POSCTL)";
+    // 45, not PX4's 150: random full sticks (MAVSDK's manual_control.py)
+    // at 90 or 150 deg/s lost the vehicle (yaw while translating, falling
+    // at up to 17 m/s); at 45 none of 9 seeded runs passed 3.4 m/s.
+    MPC_MAN_Y_MAX: f64 = 45.0, [0.0, 400.0], "deg/s", "yaw rate at full yaw stick (POSCTL)";
+    MPC_MAN_TILT_MAX: f64 = 35.0, [0.0, 90.0], "deg", "body roll or pitch at full extension axis (MANUAL_CONTROL s, t)";
     // What QGroundControl's PX4 plugin reads at connect to show a vehicle
     // set up, fixed at what this SITL is (a range of one value: a set to
     // another is refused, and the text says why).

@@ -41,14 +41,18 @@ mod tests {
             estimate: &e,
             home: Vector3::zeros(),
             reference_position: Vector3::new(0.0, 0.0, -3.0),
+            reference_velocity: Vector3::zeros(),
             reference_attitude: nalgebra::UnitQuaternion::identity(),
             offboard: None,
+            sticks: None,
             settings: NavSettings {
                 takeoff_alt: 2.0,
                 land_speed: 0.5,
                 touchdown_time: 0.5,
                 return_alt: 5.0,
                 orbit_yaw: YawBehaviour::FrontToCentre,
+                position_omega: 3.0,
+                sticks: Default::default(),
             },
         };
         let mut o = Orbit::start(&c, YawBehaviour::FrontToCentre);
