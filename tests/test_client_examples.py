@@ -132,3 +132,19 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     texts = seen["texts"]
     assert texts[-3:] == ["failsafe: manual control lost", "failsafe (manual control loss): Rtl", "mode Rtl"], texts
     assert sum("failsafe" in t for t in texts) == 2, texts
+
+
+def test_mavsdk_failure_injection_gps_off_descends(binary):
+    """failure_injection.py: takeoff, goto 20 m up, GPS off (the position
+    fix), wait 20 s. As PX4 it fails safe: descends (AUTO.LAND) level at
+    MPC_LAND_SPEED from where it was; the example runs to its end."""
+    seen = run_example(binary, "failure_injection.py", timeout=90, mode="LAND")
+    assert "failsafe: position fix lost, descending" in seen["texts"], seen["texts"]
+    track = seen["track"]
+    top = min(p[3] for p in track)
+    assert top < -12.0, top  # it flew up before the failure
+    # After the top: descending at 0.5 m/s, and not drifting sideways.
+    i = min(range(len(track)), key=lambda k: track[k][3])
+    late = [p for p in track[i:] if p[0] > track[i][0] + 8.0]
+    assert late and all(abs(p[6] - 0.5) < 0.05 for p in late), [p[6] for p in late[:5]]
+    assert max(math.hypot(p[1] - late[0][1], p[2] - late[0][2]) for p in late) < 0.1

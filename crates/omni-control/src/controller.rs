@@ -140,6 +140,11 @@ impl<const N: usize> FlightController<N> {
             if !self.commander.home_fixed && self.land.on_ground() {
                 self.commander.home = self.estimator.estimate().position;
             }
+            // Fixes lost and regained are told on the ground too.
+            let (ages, l) = (self.estimator.fix_ages(), self.gains.failsafe);
+            self.commander
+                .failsafes
+                .fix_loss(ages, false, &l, &mut self.log);
             return self.idle();
         }
         self.failsafes();
@@ -265,6 +270,11 @@ impl<const N: usize> FlightController<N> {
         }
         let action = self.commander.failsafes.link_loss(t, &l, &mut self.log);
         self.failsafe(action, "link loss");
+        let ages = self.estimator.fix_ages();
+        let flying = self.commander.armed && !self.land.on_ground();
+        let c = &mut self.commander;
+        let action = c.failsafes.fix_loss(ages, flying, &l, &mut self.log);
+        self.failsafe(action, "position fix loss");
         let c = &mut self.commander;
         let fresh = c.sticks_fresh(t, l.sticks_timeout).is_some();
         let action = c.failsafes.manual_loss(c.mode, fresh, &l, &mut self.log);
@@ -440,6 +450,11 @@ impl<const N: usize> FlightController<N> {
     /// Current mode.
     pub fn mode(&self) -> Mode {
         self.commander.mode
+    }
+
+    /// How long since the last (attitude, position) fix, s.
+    pub fn fix_ages(&self) -> (f64, f64) {
+        self.estimator.fix_ages()
     }
 
     /// The orbit flown, in Orbit mode.

@@ -86,6 +86,12 @@ impl Estimator {
         &self.est
     }
 
+    /// How long since the last (attitude, position) fix, s (infinite: none yet).
+    pub fn fix_ages(&self) -> (f64, f64) {
+        let t = self.est.t;
+        (t - self.last_attitude_fix, t - self.last_position_fix)
+    }
+
     /// Healthy: both fixes seen within the last 0.5 s and every value finite.
     pub fn healthy(&self) -> bool {
         let e = &self.est;

@@ -51,6 +51,7 @@ impl Gains {
                 fence_horizontal: p.get(GF_MAX_HOR_DIST),
                 fence_vertical: p.get(GF_MAX_VER_DIST),
                 fence_action: FailsafeAction::from_gf_action(p.get(GF_ACTION)),
+                fix_timeout: p.get(COM_POS_FS_DELAY),
                 sticks_timeout: p.get(COM_RC_LOSS_T),
                 sticks_action: FailsafeAction::from_nav_rcl_act(p.get(NAV_RCL_ACT)),
             },

@@ -9,6 +9,7 @@ use omni_control::mission::MissionItem;
 use omni_control::navigator::{OrbitRequest, YawBehaviour};
 use omni_control::params::{HOME_ALT, MIS_TAKEOFF_ALT, SYS_FAILURE_EN};
 use omni_control::{Command, CommandResult, FlightController, Mode};
+use omni_model::sensing::{Fault, Fix};
 
 use crate::geo::Origin;
 use crate::identity::mode_from_px4;
@@ -144,8 +145,11 @@ impl Gateway {
         }
     }
 
-    /// MAV_CMD_INJECT_FAILURE: motors only, off (1) or on again (0), as PX4
-    /// and only with SYS_FAILURE_EN; other units and types unsupported.
+    /// MAV_CMD_INJECT_FAILURE, only with SYS_FAILURE_EN (as PX4): a motor
+    /// off (1) or on again (0); the GPS (the position fix) or the
+    /// magnetometer (the attitude fix, this vehicle's heading source) ok
+    /// (0), off (1), stuck (2) or wrong (4), instance 0 or 1. Other units
+    /// and types unsupported.
     fn inject_failure<const N: usize>(
         &mut self,
         p: &[f32; 7],
@@ -154,6 +158,20 @@ impl Gateway {
         const UNIT_MOTOR: f32 = 101.0; // FAILURE_UNIT_SYSTEM_MOTOR
         if fc.params().get(SYS_FAILURE_EN) != 1 {
             return Denied("failure injection is off: set SYS_FAILURE_EN 1".into()).into();
+        }
+        if let Some(fix) = sensor_fix(p[0]) {
+            let fault = match p[1] {
+                0.0 => Fault::Ok,
+                1.0 => Fault::Off,
+                2.0 => Fault::Stuck,
+                4.0 => Fault::Wrong,
+                _ => return Outcome::Unsupported,
+            };
+            if !(p[2] == 0.0 || p[2] == 1.0) {
+                return Denied(format!("sensor instance {}: there is one (0 or 1)", p[2])).into();
+            }
+            self.requests.push(Request::Sensor { fix, fault });
+            return Accepted.into();
         }
         if p[0] != UNIT_MOTOR || !(p[1] == 0.0 || p[1] == 1.0) {
             return Outcome::Unsupported;
@@ -402,5 +420,17 @@ fn land_start<const N: usize>(fc: &mut FlightController<N>) -> Outcome {
     match fc.command(Command::SetMissionCurrent(i)) {
         Accepted => fc.command(Command::SetMode(Mode::Mission)).into(),
         refused => refused.into(),
+    }
+}
+
+/// The fix of a FAILURE_UNIT sensor: GPS (4) the position fix, MAG (2) the
+/// attitude fix; None for the others.
+fn sensor_fix(unit: f32) -> Option<Fix> {
+    const SENSOR_MAG: f32 = 2.0;
+    const SENSOR_GPS: f32 = 4.0;
+    match unit {
+        SENSOR_GPS => Some(Fix::Position),
+        SENSOR_MAG => Some(Fix::Attitude),
+        _ => None,
     }
 }

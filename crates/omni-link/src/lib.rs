@@ -56,6 +56,14 @@ pub enum Request {
         /// True: stops; false: works again.
         failed: bool,
     },
+    /// MAV_CMD_INJECT_FAILURE on a sensor: a fault into one of its fixes
+    /// (`Fault::Ok` repairs it).
+    Sensor {
+        /// Which fix.
+        fix: omni_model::sensing::Fix,
+        /// What it does now.
+        fault: omni_model::sensing::Fault,
+    },
     /// MAV_CMD_PREFLIGHT_STORAGE for parameters; the shell answers the ack.
     Storage {
         /// Link to answer on.

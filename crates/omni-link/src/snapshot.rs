@@ -105,6 +105,8 @@ pub struct Snapshot<const N: usize = 8> {
     pub off_f_max: f64,
     /// The orbit flown (Orbit mode only).
     pub orbit: Option<Orbit>,
+    /// Whether a position fix came within the last 0.5 s (the GPS is healthy).
+    pub position_fix: bool,
     /// Frames dropped for want of a valid signature.
     pub dropped: u64,
     /// What the shell measured.
@@ -133,6 +135,7 @@ impl<const N: usize> Snapshot<N> {
             commanded: out.speeds,
             mission_current: fc.mission_progress().current,
             orbit: fc.orbit().copied(),
+            position_fix: fc.fix_ages().1 < 0.5,
             off_f_max: fc.params().get(OFF_F_MAX),
             dropped,
             vitals: *v,
@@ -176,6 +179,7 @@ impl<const N: usize> Snapshot<N> {
             commanded: RotorVector::<N>::zeros(),
             mission_current: 0,
             orbit: None,
+            position_fix: true,
             off_f_max: 50.0,
             dropped: 0,
             vitals: Vitals::resting(t),

@@ -38,3 +38,27 @@ pub struct Reading<const N: usize = 8> {
     /// ESC telemetry: rotor speeds, rad/s (signed).
     pub rotor_speeds: RotorVector<N>,
 }
+
+/// A fix of the sensors that a failure can be injected into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fix {
+    /// The position and velocity fix (PX4's GPS).
+    Position,
+    /// The attitude fix (the heading source: PX4's magnetometer).
+    Attitude,
+}
+
+/// What an injected failure does to a fix (MAVLink FAILURE_TYPE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fault {
+    /// Works (FAILURE_TYPE_OK).
+    #[default]
+    Ok,
+    /// Gives nothing (OFF).
+    Off,
+    /// Repeats the last good fix (STUCK).
+    Stuck,
+    /// Wrong by a fixed amount (WRONG): 20 m (omni-plant's `WRONG_POSITION`) north, or the
+    /// attitude turned 30 degrees (`WRONG_YAW`) about the vertical.
+    Wrong,
+}

@@ -150,6 +150,9 @@ pub struct Plant<const N: usize = 8> {
     state: State<N>,
     steps: u64,
     on_ground: bool,
+    /// The velocity the ground took in the last step's touchdown (world
+    /// NED, m/s; zero in other steps): the accelerometer senses the impact.
+    impact: Vector3<f64>,
     failed: [bool; N],
     external: ExternalWrench,
     /// The rotors' aerodynamics, laid out for all of them at once.
@@ -303,6 +306,7 @@ impl<const N: usize> Plant<N> {
             state: initial,
             steps: 0,
             on_ground,
+            impact: Vector3::zeros(),
             failed: [false; N],
             external: ExternalWrench::default(),
             aero,
@@ -375,15 +379,17 @@ impl<const N: usize> Plant<N> {
     }
 
     /// What an ideal accelerometer reads: specific force (acceleration minus
-    /// gravity), body FRD, m/s^2. At rest on the ground, -g along world up.
+    /// gravity), body FRD, m/s^2. At rest on the ground, -g along world up;
+    /// in the step that touched down, the impact too (the velocity the
+    /// ground took over that step), so that an IMU that integrates it stops
+    /// where the vehicle stopped.
     pub fn specific_force(&self) -> Vector3<f64> {
         let s = &self.state;
         if self.on_ground {
-            return s.attitude.inverse_transform_vector(&Vector3::new(
-                0.0,
-                0.0,
-                -self.config.gravity,
-            ));
+            let stop = -self.impact / self.config.dt;
+            return s
+                .attitude
+                .inverse_transform_vector(&(Vector3::new(0.0, 0.0, -self.config.gravity) + stop));
         }
         let (f, _) = self.rotor_forces(&s.rotor_speeds);
         let ext = &self.external;
@@ -448,6 +454,7 @@ impl<const N: usize> Plant<N> {
         let k4 = self.derivative(&(x0 + k3 * h), &r1);
         let x1 = x0 + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         let mut next = State::unpack(&x1, &n1);
+        self.impact = Vector3::zeros();
         if self.config.ground {
             self.contact(&mut next);
         }
@@ -476,6 +483,7 @@ impl<const N: usize> Plant<N> {
         }
         if next.position.z > floor {
             next.position.z = floor;
+            self.impact = next.velocity_ned();
             next.velocity = Vector3::zeros();
             next.rates = Vector3::zeros();
             self.on_ground = true;

@@ -2,10 +2,11 @@
 //! accelerometer, with white noise and a constant bias), an attitude fix and
 //! a position/velocity fix at their own rates, and ESC telemetry (rotor
 //! speeds). Ideal by default (no noise, no bias). Deterministic: a seeded
-//! generator, and rates counted in plant steps.
+//! generator, and rates counted in plant steps. Failures can be injected
+//! into the fixes (off, stuck, wrong), as PX4 SITL injects them.
 
 use nalgebra::{UnitQuaternion, Vector3};
-pub use omni_model::sensing::{Imu, PositionFix, Reading};
+pub use omni_model::sensing::{Fault, Fix, Imu, PositionFix, Reading};
 
 use crate::Plant;
 
@@ -78,6 +79,21 @@ pub struct Sensors {
     attitude_every: u64,
     position_every: u64,
     count: u64,
+    faults: Faults,
+}
+
+/// How far north a WRONG position fix is, m.
+pub const WRONG_POSITION: f64 = 20.0;
+/// How far a WRONG attitude fix is turned about the vertical, rad (30 deg).
+pub const WRONG_YAW: f64 = std::f64::consts::FRAC_PI_6;
+
+/// The faults in force, and the last good fixes (for STUCK).
+#[derive(Debug, Clone, Copy, Default)]
+struct Faults {
+    position: Fault,
+    attitude: Fault,
+    last_position: Option<PositionFix>,
+    last_attitude: Option<UnitQuaternion<f64>>,
 }
 
 impl Sensors {
@@ -90,6 +106,54 @@ impl Sensors {
             position_every: every(config.position_rate),
             count: 0,
             config,
+            faults: Faults::default(),
+        }
+    }
+
+    /// Injects a fault into a fix (`Fault::Ok` repairs it).
+    pub fn set_fault(&mut self, fix: Fix, fault: Fault) {
+        match fix {
+            Fix::Position => self.faults.position = fault,
+            Fix::Attitude => self.faults.attitude = fault,
+        }
+    }
+
+    /// The fault in force on a fix.
+    pub fn fault(&self, fix: Fix) -> Fault {
+        match fix {
+            Fix::Position => self.faults.position,
+            Fix::Attitude => self.faults.attitude,
+        }
+    }
+
+    /// A due position fix as its fault makes it.
+    fn faulty_position(&mut self, fix: PositionFix) -> Option<PositionFix> {
+        let f = &mut self.faults;
+        match f.position {
+            Fault::Ok => {
+                f.last_position = Some(fix);
+                Some(fix)
+            }
+            Fault::Off => None,
+            Fault::Stuck => f.last_position.or(Some(fix)),
+            Fault::Wrong => Some(PositionFix {
+                position: fix.position + Vector3::new(WRONG_POSITION, 0.0, 0.0),
+                ..fix
+            }),
+        }
+    }
+
+    /// A due attitude fix as its fault makes it.
+    fn faulty_attitude(&mut self, q: UnitQuaternion<f64>) -> Option<UnitQuaternion<f64>> {
+        let f = &mut self.faults;
+        match f.attitude {
+            Fault::Ok => {
+                f.last_attitude = Some(q);
+                Some(q)
+            }
+            Fault::Off => None,
+            Fault::Stuck => f.last_attitude.or(Some(q)),
+            Fault::Wrong => Some(UnitQuaternion::from_euler_angles(0.0, 0.0, WRONG_YAW) * q),
         }
     }
 
@@ -120,8 +184,8 @@ impl Sensors {
         Reading {
             t: plant.time(),
             imu: Imu { gyro, accel },
-            attitude,
-            position,
+            attitude: attitude.and_then(|q| self.faulty_attitude(q)),
+            position: position.and_then(|p| self.faulty_position(p)),
             rotor_speeds: s.rotor_speeds,
         }
     }
@@ -144,5 +208,60 @@ impl Sensors {
             let (u, v) = (self.uniform(), self.uniform());
             sigma * (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{PlantConfig, State};
+    use omni_model::Vehicle;
+
+    #[test]
+    fn faults_turn_fixes_off_stuck_or_wrong_and_ok_repairs_them() {
+        let at = |p: Vector3<f64>| {
+            crate::Plant::new(
+                Vehicle::paper_default(),
+                PlantConfig::default(),
+                State::at_rest(p),
+            )
+            .unwrap()
+        };
+        let plant = at(Vector3::new(1.0, 2.0, -3.0));
+        let mut s = Sensors::new(SensorConfig::default(), 0.001);
+        let fixes = |s: &mut Sensors, plant: &crate::Plant<8>, n: usize| {
+            (0..n).map(|_| s.sample(plant)).collect::<Vec<_>>()
+        };
+        // 50 Hz position, 250 Hz attitude: 20 and 100 in a second.
+        let ok = fixes(&mut s, &plant, 1000);
+        assert_eq!(ok.iter().filter(|r| r.position.is_some()).count(), 50);
+        assert_eq!(ok.iter().filter(|r| r.attitude.is_some()).count(), 250);
+        s.set_fault(Fix::Position, Fault::Off);
+        s.set_fault(Fix::Attitude, Fault::Wrong);
+        let off = fixes(&mut s, &plant, 1000);
+        assert!(off.iter().all(|r| r.position.is_none()), "the IMU goes on");
+        let q = off.iter().find_map(|r| r.attitude).unwrap();
+        assert!((q.euler_angles().2 - WRONG_YAW).abs() < 1e-12);
+        // Stuck: the last good fix, however the vehicle moves.
+        s.set_fault(Fix::Position, Fault::Stuck);
+        let plant = at(Vector3::new(9.0, 9.0, -9.0));
+        let stuck = fixes(&mut s, &plant, 100);
+        let p = stuck.iter().find_map(|r| r.position).unwrap();
+        assert_eq!(p.position, Vector3::new(1.0, 2.0, -3.0));
+        s.set_fault(Fix::Position, Fault::Wrong);
+        let p = fixes(&mut s, &plant, 100)
+            .iter()
+            .find_map(|r| r.position)
+            .unwrap();
+        assert_eq!(p.position, Vector3::new(9.0 + WRONG_POSITION, 9.0, -9.0));
+        s.set_fault(Fix::Position, Fault::Ok);
+        let p = fixes(&mut s, &plant, 100)
+            .iter()
+            .find_map(|r| r.position)
+            .unwrap();
+        assert_eq!(
+            (p.position, s.fault(Fix::Position)),
+            (Vector3::new(9.0, 9.0, -9.0), Fault::Ok)
+        );
     }
 }

@@ -280,9 +280,14 @@ fn ground_holds_lifts_off_and_lands_without_bouncing() {
     assert!(!plant.on_ground());
     let top = plant.state().position.z;
     assert!(top < floor - 0.2, "climbed to {top}");
-    // Motors off: it falls, stops at the contact height, and stays.
+    // Motors off: it falls, stops at the contact height, and stays; an
+    // accelerometer integrated through it (a dead-reckoning estimate)
+    // stops too: the impact is sensed, not only the free fall.
     let mut lowest = f64::MIN;
+    let (dt, mut v_imu) = (plant.config().dt, plant.state().velocity_ned());
     for _ in 0..3000 {
+        let sensed = plant.state().attitude * plant.specific_force();
+        v_imu += (sensed + Vector3::new(0.0, 0.0, GRAVITY)) * dt;
         plant.step(&RotorVector::zeros());
         lowest = lowest.max(plant.state().position.z);
         assert!(plant.state().position.z <= floor);
@@ -290,6 +295,10 @@ fn ground_holds_lifts_off_and_lands_without_bouncing() {
     assert!(plant.on_ground());
     assert_eq!(lowest, floor);
     assert_eq!(plant.state().velocity, Vector3::zeros());
+    assert!(
+        v_imu.norm() < 0.05,
+        "the integrated IMU still moves at {v_imu}"
+    );
 }
 
 #[test]

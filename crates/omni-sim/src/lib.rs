@@ -103,6 +103,11 @@ impl<const N: usize> Tick<N> {
         &self.plant
     }
 
+    /// The sensors (to inject failures into their fixes).
+    pub fn sensors_mut(&mut self) -> &mut Sensors {
+        &mut self.sensors
+    }
+
     /// The plant, to set disturbances.
     pub fn plant_mut(&mut self) -> &mut Plant<N> {
         &mut self.plant

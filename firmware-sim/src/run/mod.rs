@@ -179,6 +179,7 @@ impl Net {
                 Request::Rotor { index, failed } => {
                     tick.plant_mut().set_rotor_failed(index, failed)
                 }
+                Request::Sensor { fix, fault } => tick.sensors_mut().set_fault(fix, fault),
                 Request::Storage { link, action, to } => {
                     let t = self.step as f64 * self.dt;
                     let (result, text) = self.params.serve(action, tick.controller_mut(), t);

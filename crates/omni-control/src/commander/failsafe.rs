@@ -87,6 +87,8 @@ pub struct FailsafeLimits {
     pub fence_vertical: f64,
     /// GF_ACTION.
     pub fence_action: FailsafeAction,
+    /// COM_POS_FS_DELAY: a fix missed this long is lost, s.
+    pub fix_timeout: f64,
     /// COM_RC_LOSS_T, s.
     pub sticks_timeout: f64,
     /// NAV_RCL_ACT.
@@ -104,6 +106,10 @@ pub struct Failsafes {
     fence_breached: bool,
     /// Sticks have flown POSCTL since they were last lost.
     sticks_flying: bool,
+    /// The position fix is missed (told once).
+    position_lost: bool,
+    /// The attitude fix is missed (told once).
+    attitude_lost: bool,
 }
 
 impl Failsafes {
@@ -202,6 +208,39 @@ impl Failsafes {
         l.sticks_action
     }
 
+    /// Fixes missed for COM_POS_FS_DELAY (ages in s, as the estimator
+    /// says): without the position fix, in flight, PX4 descends (here:
+    /// AUTO.LAND, level, on the dead-reckoned estimate); without the
+    /// attitude fix the attitude integrates the gyro, told once. A fix
+    /// regained is told too (the mode stays).
+    pub fn fix_loss(
+        &mut self,
+        (attitude_age, position_age): (f64, f64),
+        flying: bool,
+        l: &FailsafeLimits,
+        log: &mut Log,
+    ) -> FailsafeAction {
+        if attitude_age > l.fix_timeout && !self.attitude_lost {
+            self.attitude_lost = true;
+            log.say(true, "attitude fix lost: the attitude integrates the gyro");
+        } else if attitude_age <= l.fix_timeout && self.attitude_lost {
+            self.attitude_lost = false;
+            log.say(false, "attitude fix regained");
+        }
+        if position_age <= l.fix_timeout {
+            if std::mem::take(&mut self.position_lost) {
+                log.say(false, "position fix regained");
+            }
+            return FailsafeAction::None;
+        }
+        if self.position_lost || !flying {
+            return FailsafeAction::None;
+        }
+        self.position_lost = true;
+        log.say(true, "failsafe: position fix lost, descending");
+        FailsafeAction::Land
+    }
+
     /// Whether the vehicle is outside the geofence now (as last checked).
     pub fn fence_breached(&self) -> bool {
         self.fence_breached
@@ -246,9 +285,45 @@ mod tests {
             fence_horizontal: 5.0,
             fence_vertical: 10.0,
             fence_action: FailsafeAction::Land,
+            fix_timeout: 1.0,
             sticks_timeout: 0.5,
             sticks_action: FailsafeAction::Return,
         }
+    }
+
+    #[test]
+    fn a_lost_position_fix_lands_once_in_flight_and_its_return_is_told() {
+        let (mut f, mut log, l) = (Failsafes::default(), Log::default(), limits());
+        assert_eq!(
+            f.fix_loss((0.0, 5.0), false, &l, &mut log),
+            FailsafeAction::None,
+            "on the ground"
+        );
+        assert_eq!(
+            f.fix_loss((0.0, 0.5), true, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert_eq!(
+            f.fix_loss((0.0, 1.1), true, &l, &mut log),
+            FailsafeAction::Land
+        );
+        assert_eq!(
+            f.fix_loss((0.0, 2.0), true, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert_eq!(
+            f.fix_loss((3.0, 0.0), true, &l, &mut log),
+            FailsafeAction::None
+        );
+        let said: Vec<_> = log.take().into_iter().map(|e| e.text).collect();
+        assert_eq!(
+            said,
+            [
+                "failsafe: position fix lost, descending",
+                "attitude fix lost: the attitude integrates the gyro",
+                "position fix regained",
+            ]
+        );
     }
 
     #[test]

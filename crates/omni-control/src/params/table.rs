@@ -86,6 +86,7 @@ parameters! {
     COM_ACT_FAIL_ACT: i32 = 2, [0, 3], "", "after a double rotor failure, once turned: 0 none, 1 hold, 2 land, 3 return";
     MC_ORBIT_RAD_MAX: f64 = 1000.0, [1.0, 10000.0], "m", "largest orbit radius (DO_ORBIT's are clipped to it, as PX4)";
     MC_ORBIT_YAW_MOD: i32 = 0, [0, 4], "", "yaw of an orbit that gives none: 0 front to centre, 1 initial heading, 2 uncontrolled, 3 front tangent, 4 yaw stick (none here: kept)";
+    COM_POS_FS_DELAY: f64 = 1.0, [0.5, 10.0], "s", "a position or attitude fix missed this long is lost (position: land)";
     COM_RC_LOSS_T: f64 = 0.5, [0.0, 35.0], "s", "stick input (MANUAL_CONTROL) older than this is lost";
     NAV_RCL_ACT: i32 = 2, [0, 3], "", "on stick input lost in POSCTL: 0 none, 1 hold, 2 return, 3 land";
     MPC_Z_VEL_MAX_UP: f64 = 3.0, [0.5, 8.0], "m/s", "climb rate at full throttle stick (POSCTL)";

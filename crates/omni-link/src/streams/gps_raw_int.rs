@@ -1,4 +1,5 @@
-//! GPS_RAW_INT: a 3-D fix at the estimated position, ground speed and course.
+//! GPS_RAW_INT: a 3-D fix at the estimated position, ground speed and
+//! course; no fix (and no satellites) while the position fix is lost.
 
 use mavlink::common::*;
 
@@ -23,8 +24,12 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         epv: 80,
         vel: (e.velocity.xy().norm() * 100.0) as u16,
         cog: (course * 100.0) as u16,
-        fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
-        satellites_visible: 16,
+        fix_type: if s.position_fix {
+            GpsFixType::GPS_FIX_TYPE_3D_FIX
+        } else {
+            GpsFixType::GPS_FIX_TYPE_NO_FIX
+        },
+        satellites_visible: if s.position_fix { 16 } else { 0 },
         ..Default::default()
     })
 }
@@ -43,5 +48,13 @@ mod tests {
         };
         assert_eq!((m.vel, m.cog), (200, 27000));
         assert_eq!(m.fix_type, GpsFixType::GPS_FIX_TYPE_3D_FIX);
+        s.position_fix = false;
+        let MavMessage::GPS_RAW_INT(m) = build(&s) else {
+            panic!()
+        };
+        assert_eq!(
+            (m.fix_type, m.satellites_visible),
+            (GpsFixType::GPS_FIX_TYPE_NO_FIX, 0)
+        );
     }
 }

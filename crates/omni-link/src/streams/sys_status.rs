@@ -28,6 +28,9 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
     if breached {
         health.remove(fence);
     }
+    if !s.position_fix {
+        health.remove(S::MAV_SYS_STATUS_SENSOR_GPS);
+    }
     if s.rotor_failed {
         health.remove(S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS);
     }
