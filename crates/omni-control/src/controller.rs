@@ -14,9 +14,7 @@ use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::mission::MissionPlan;
-use crate::navigator::{
-    Done, NavContext, NavSettings, Navigator, Orbit, StickLimits, YawBehaviour,
-};
+use crate::navigator::{Done, NavContext, NavSettings, Navigator, Orbit};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
@@ -40,22 +38,7 @@ macro_rules! context {
             sticks: $fc
                 .commander
                 .sticks_fresh($fc.t, p.get(params::COM_RC_LOSS_T)),
-            settings: NavSettings {
-                takeoff_alt: p.get(params::MIS_TAKEOFF_ALT),
-                land_speed: p.get(params::MPC_LAND_SPEED),
-                touchdown_time: p.get(params::LNDMC_TRIG_TIME),
-                return_alt: p.get(params::RTL_RETURN_ALT),
-                orbit_yaw: YawBehaviour::from_mavlink(p.get(params::MC_ORBIT_YAW_MOD) as u32)
-                    .unwrap_or(YawBehaviour::FrontToCentre),
-                position_omega: p.get(params::REF_POS_W),
-                sticks: StickLimits {
-                    speed: p.get(params::REF_VEL_MAX),
-                    climb: p.get(params::MPC_Z_VEL_MAX_UP),
-                    descent: p.get(params::MPC_Z_VEL_MAX_DN),
-                    yaw_rate: p.get(params::MPC_MAN_Y_MAX).to_radians(),
-                    tilt: p.get(params::MPC_MAN_TILT_MAX).to_radians(),
-                },
-            },
+            settings: NavSettings::of(p),
         }
     }};
 }

@@ -65,14 +65,7 @@ impl Estimator {
     /// An estimator under gravity g (m/s^2); it takes its first fixes as is.
     pub fn new(gravity: f64) -> Estimator {
         Estimator {
-            est: Estimate {
-                t: 0.0,
-                position: Vector3::zeros(),
-                velocity: Vector3::zeros(),
-                attitude: UnitQuaternion::identity(),
-                rates: Vector3::zeros(),
-                gyro_bias: Vector3::zeros(),
-            },
+            est: Estimate::default(),
             gravity,
             initialised: (false, false),
             last_attitude_fix: f64::NEG_INFINITY,

@@ -61,20 +61,6 @@ pub struct StickLimits {
     pub tilt: f64,
 }
 
-impl Default for StickLimits {
-    /// The parameters' defaults (REF_VEL_MAX, MPC_Z_VEL_MAX_UP/DN,
-    /// MPC_MAN_Y_MAX 45 deg/s, MPC_MAN_TILT_MAX 35 deg).
-    fn default() -> Self {
-        StickLimits {
-            speed: 3.0,
-            climb: 3.0,
-            descent: 1.5,
-            yaw_rate: 45f64.to_radians(),
-            tilt: 35f64.to_radians(),
-        }
-    }
-}
-
 /// A stick's deflection beyond the dead zone, rescaled to -1..1.
 fn shaped(v: f64) -> f64 {
     if v.abs() <= DEADZONE {
@@ -147,7 +133,6 @@ impl Manual {
 mod tests {
     use super::*;
     use crate::estimator::Estimate;
-    use crate::navigator::{NavSettings, YawBehaviour};
 
     const LIMITS: StickLimits = StickLimits {
         speed: 3.0,
@@ -158,26 +143,14 @@ mod tests {
     };
 
     fn context(e: &Estimate, yaw: f64, velocity: Vector3<f64>) -> NavContext<'_> {
-        NavContext {
-            t: 0.0,
-            dt: 0.001,
-            estimate: e,
-            home: Vector3::zeros(),
+        let mut c = NavContext {
             reference_position: Vector3::new(1.0, 2.0, -3.0),
             reference_velocity: velocity,
             reference_attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
-            offboard: None,
-            sticks: None,
-            settings: NavSettings {
-                takeoff_alt: 2.0,
-                land_speed: 0.5,
-                touchdown_time: 0.5,
-                return_alt: 5.0,
-                orbit_yaw: YawBehaviour::FrontToCentre,
-                position_omega: 3.0,
-                sticks: LIMITS,
-            },
-        }
+            ..NavContext::at_rest(e)
+        };
+        c.settings.sticks = LIMITS;
+        c
     }
 
     fn sticks(forward: f64, right: f64, throttle: f64, yaw: f64) -> Sticks {

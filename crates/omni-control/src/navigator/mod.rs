@@ -16,6 +16,7 @@ use omni_model::Wrench;
 
 use crate::commander::LandDetector;
 use crate::estimator::Estimate;
+use crate::params::{self, Params};
 use crate::setpoint::{Rotation, Setpoint, Translation};
 use crate::topics::{Log, Mode, Targets};
 
@@ -67,6 +68,55 @@ pub struct NavSettings {
     pub position_omega: f64,
     /// Position mode's stick limits.
     pub sticks: StickLimits,
+}
+
+impl NavSettings {
+    /// The settings in a parameter set.
+    pub fn of(p: &Params) -> NavSettings {
+        NavSettings {
+            takeoff_alt: p.get(params::MIS_TAKEOFF_ALT),
+            land_speed: p.get(params::MPC_LAND_SPEED),
+            touchdown_time: p.get(params::LNDMC_TRIG_TIME),
+            return_alt: p.get(params::RTL_RETURN_ALT),
+            orbit_yaw: YawBehaviour::from_mavlink(p.get(params::MC_ORBIT_YAW_MOD) as u32)
+                .unwrap_or(YawBehaviour::FrontToCentre),
+            position_omega: p.get(params::REF_POS_W),
+            sticks: StickLimits {
+                speed: p.get(params::REF_VEL_MAX),
+                climb: p.get(params::MPC_Z_VEL_MAX_UP),
+                descent: p.get(params::MPC_Z_VEL_MAX_DN),
+                yaw_rate: p.get(params::MPC_MAN_Y_MAX).to_radians(),
+                tilt: p.get(params::MPC_MAN_TILT_MAX).to_radians(),
+            },
+        }
+    }
+}
+
+impl Default for NavSettings {
+    /// The parameters' defaults.
+    fn default() -> Self {
+        NavSettings::of(&Params::default())
+    }
+}
+
+impl<'a> NavContext<'a> {
+    /// At time 0 in 1 ms steps, the references at rest where the estimate
+    /// is, home at the origin, no setpoints, default settings (for tests
+    /// and tools that step one part alone).
+    pub fn at_rest(estimate: &'a Estimate) -> NavContext<'a> {
+        NavContext {
+            t: 0.0,
+            dt: 0.001,
+            estimate,
+            home: Vector3::zeros(),
+            reference_position: estimate.position,
+            reference_velocity: Vector3::zeros(),
+            reference_attitude: estimate.attitude,
+            offboard: None,
+            sticks: None,
+            settings: NavSettings::default(),
+        }
+    }
 }
 
 /// A mode's work that ends in something the commander must act on.

@@ -229,28 +229,12 @@ impl Orbit {
 mod tests {
     use super::*;
     use crate::estimator::Estimate;
-    use crate::navigator::NavSettings;
 
     fn context(e: &Estimate, p: Vector3<f64>, q: UnitQuaternion<f64>) -> NavContext<'_> {
         NavContext {
-            t: 0.0,
-            dt: 0.001,
-            estimate: e,
-            home: Vector3::zeros(),
             reference_position: p,
-            reference_velocity: Vector3::zeros(),
             reference_attitude: q,
-            offboard: None,
-            sticks: None,
-            settings: NavSettings {
-                takeoff_alt: 2.0,
-                land_speed: 0.5,
-                touchdown_time: 0.5,
-                return_alt: 5.0,
-                orbit_yaw: YawBehaviour::FrontToCentre,
-                position_omega: 3.0,
-                sticks: Default::default(),
-            },
+            ..NavContext::at_rest(e)
         }
     }
 

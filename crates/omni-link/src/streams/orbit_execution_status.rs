@@ -28,7 +28,7 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> Vec<MavMessage> {
 mod tests {
     use super::*;
     use omni_control::estimator::Estimate;
-    use omni_control::navigator::{NavContext, NavSettings, Orbit, OrbitRequest, YawBehaviour};
+    use omni_control::navigator::{NavContext, Orbit, OrbitRequest, YawBehaviour};
 
     #[test]
     fn sent_only_while_orbiting_with_the_signed_radius_and_global_centre() {
@@ -36,24 +36,8 @@ mod tests {
         assert!(build(&s).is_empty());
         let e = Estimate::default();
         let c = NavContext {
-            t: 0.0,
-            dt: 0.001,
-            estimate: &e,
-            home: Vector3::zeros(),
             reference_position: Vector3::new(0.0, 0.0, -3.0),
-            reference_velocity: Vector3::zeros(),
-            reference_attitude: nalgebra::UnitQuaternion::identity(),
-            offboard: None,
-            sticks: None,
-            settings: NavSettings {
-                takeoff_alt: 2.0,
-                land_speed: 0.5,
-                touchdown_time: 0.5,
-                return_alt: 5.0,
-                orbit_yaw: YawBehaviour::FrontToCentre,
-                position_omega: 3.0,
-                sticks: Default::default(),
-            },
+            ..NavContext::at_rest(&e)
         };
         let mut o = Orbit::start(&c, YawBehaviour::FrontToCentre);
         let r = OrbitRequest {
