@@ -14,7 +14,7 @@ use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::mission::MissionPlan;
-use crate::navigator::{Done, NavContext, NavSettings, Navigator, Orbit};
+use crate::navigator::{Done, NavContext, Navigator, Orbit};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
@@ -25,7 +25,7 @@ use crate::topics::{LandedState, Log, MissionProgress, Mode, Output};
 /// navigator, the land detector and the log stay free to change).
 macro_rules! context {
     ($fc:expr) => {{
-        let p = &$fc.params;
+        let g = &$fc.gains;
         NavContext {
             t: $fc.t,
             dt: $fc.dt,
@@ -35,10 +35,8 @@ macro_rules! context {
             reference_velocity: $fc.pos_ref.velocity,
             reference_attitude: $fc.att_ref.attitude,
             offboard: $fc.commander.offboard.as_ref().map(|(sp, _)| sp),
-            sticks: $fc
-                .commander
-                .sticks_fresh($fc.t, p.get(params::COM_RC_LOSS_T)),
-            settings: NavSettings::of(p),
+            sticks: $fc.commander.sticks_fresh($fc.t, g.failsafe.sticks_timeout),
+            settings: g.nav,
         }
     }};
 }

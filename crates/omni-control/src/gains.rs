@@ -7,6 +7,7 @@ use crate::commander::failsafe::{FailsafeAction, FailsafeLimits};
 use crate::estimator::EstimatorGains;
 use crate::failover::{AttitudeChoice, FailoverSettings};
 use crate::failure::FailureLimits;
+use crate::navigator::NavSettings;
 use crate::params::*;
 use crate::pose::PoseGains;
 use crate::reference::Shaping;
@@ -36,6 +37,8 @@ pub struct Gains {
     pub band_target: f64,
     /// What rotor failures in flight do (FD_ATT_*, COM_ACT_FAIL_ACT).
     pub failover: FailoverSettings,
+    /// The navigator's settings.
+    pub nav: NavSettings,
 }
 
 impl Gains {
@@ -43,6 +46,7 @@ impl Gains {
     pub fn read(p: &Params) -> Gains {
         Gains {
             revision: p.revision(),
+            nav: NavSettings::of(p),
             failsafe: FailsafeLimits {
                 offboard_timeout: p.get(COM_OF_LOSS_T),
                 offboard_hold: p.get(COM_OBL_HOLD_T),
