@@ -50,7 +50,7 @@ pub struct FlightController<const N: usize = 8> {
     pub(crate) failures: FailureDetector<N>,
     failover: Failover,
     /// A failure's action and when it is due, s.
-    failure_action: Option<(f64, FailsafeAction)>,
+    pub(crate) failure_action: Option<(f64, FailsafeAction)>,
     /// DO_CHANGE_SPEED outside a mission: the position reference's speed
     /// limit instead of REF_VEL_MAX, m/s.
     pub(crate) speed_override: Option<f64>,
@@ -226,52 +226,6 @@ impl<const N: usize> FlightController<N> {
             Degraded::Continue => {}
             Degraded::Underactuated => self.failsafe(FailsafeAction::Land, "rotor failure"),
             Degraded::ActAfterTurn(a) => self.failure_action = Some((self.t + ACTION_DELAY, a)),
-        }
-    }
-
-    fn failsafes(&mut self) {
-        let (t, l) = (self.t, self.gains.failsafe);
-        let c = &mut self.commander;
-        let fresh = c.offboard_fresh(t, l.offboard_timeout);
-        if let Some(m) = c.failsafes.offboard_loss(c.mode, fresh, t, &mut self.log) {
-            self.enter(m);
-        }
-        let c = &mut self.commander;
-        if let Some(m) = c
-            .failsafes
-            .offboard_hold(c.mode, t, l.offboard_hold, &mut self.log)
-        {
-            self.enter(m);
-        }
-        if let Some((due, action)) = self.failure_action {
-            if t >= due {
-                self.failure_action = None;
-                self.failsafe(action, "rotor failure");
-            }
-        }
-        let action = self.commander.failsafes.link_loss(t, &l, &mut self.log);
-        self.failsafe(action, "link loss");
-        let ages = self.estimator.fix_ages();
-        let flying = self.commander.armed && !self.land.on_ground();
-        let c = &mut self.commander;
-        let action = c.failsafes.fix_loss(ages, flying, &l, &mut self.log);
-        self.failsafe(action, "position fix loss");
-        let c = &mut self.commander;
-        let fresh = c.sticks_fresh(t, l.sticks_timeout).is_some();
-        let action = c.failsafes.manual_loss(c.mode, fresh, &l, &mut self.log);
-        self.failsafe(action, "manual control loss");
-        let (position, c) = (self.estimator.estimate().position, &mut self.commander);
-        let action = c.failsafes.geofence(&position, &c.home, &l, &mut self.log);
-        self.failsafe(action, "geofence");
-    }
-
-    /// A failsafe's mode, unless on the ground, in it already, or landing.
-    fn failsafe(&mut self, action: FailsafeAction, why: &str) {
-        let Some(mode) = action.mode() else { return };
-        let c = &self.commander;
-        if !self.land.on_ground() && c.mode != mode && c.mode != Mode::Land {
-            self.log.say(true, format!("failsafe ({why}): {mode:?}"));
-            self.enter(mode);
         }
     }
 

@@ -16,6 +16,7 @@ mod controller;
 pub mod demand;
 pub mod estimator;
 pub mod failover;
+mod failsafes;
 pub mod failure;
 mod gains;
 pub mod mission;
