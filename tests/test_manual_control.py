@@ -82,7 +82,8 @@ def test_lost_sticks_return_and_bad_sticks_are_refused(hover):
     refusals = [t for t in sitl.texts[start:] if "manual control refused" in t]
     assert len(refusals) == 1 and "x 2000" in refusals[0], sitl.texts[start:]
     # Those refused are no input: after COM_RC_LOSS_T (0.5 s) without
-    # valid sticks, NAV_RCL_ACT (2: return) flies.
-    assert sitl.mode() == "RTL", sitl.mode()
+    # valid sticks, NAV_RCL_ACT (2: return) flies (the text comes at once,
+    # the 1 Hz heartbeat within a second).
     assert any("manual control lost" in t for t in sitl.texts[start:]), sitl.texts[start:]
+    sitl.wait_until(lambda m: m.get_type() == "HEARTBEAT" and sitl.mode() == "RTL", "AUTO.RTL", timeout=5)
     assert max(math.hypot(m.vx, m.vy) for m in pos) < 1.5
