@@ -2,7 +2,8 @@
 """Upload a mission and fly it: PLAN is a QGroundControl .plan file or a
 waypoint list "N,E,ALT;N,E,ALT" (m from home, altitude above home; a
 takeoff is put first and a landing at the last waypoint last). Uploads,
-checks the MISSION_ACK, arms, starts AUTO.MISSION, prints each item
+checks the MISSION_ACK (a .plan's geofence and rally points are uploaded
+too, as QGroundControl does: empty lists clear the vehicle's), arms, starts AUTO.MISSION, prints each item
 reached, and ends when landed and disarmed (or after the last item if the
 mission does not land). Exits non-zero with the MISSION_RESULT if refused.
 
@@ -23,19 +24,27 @@ LANDS = {MAV.MAV_CMD_NAV_LAND, MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH}
 
 
 def load_plan(plan):
+    """(mission items, fence items, rally items); the last two are None for
+    a waypoint list (the vehicle's lists stay as they are)."""
+    ms = omnigcs.mission
     if os.path.isfile(plan) or plan.endswith(".plan"):
         try:
             with open(plan) as fh:
                 data = json.load(fh)
         except (OSError, ValueError) as e:
             raise GcsError(f"cannot read plan {plan}: {e}") from None
-        return omnigcs.mission.qgc_plan_items(data)
-    return omnigcs.mission.waypoint_mission(omnigcs.mission.parse_waypoints(plan))
+        return ms.qgc_plan_items(data), ms.qgc_plan_fence(data), ms.qgc_plan_rally(data)
+    return ms.waypoint_mission(ms.parse_waypoints(plan)), None, None
 
 
 def fly(args):
-    items = load_plan(args.plan)
+    items, fence, rally = load_plan(args.plan)
     v = omnigcs.connect(args.connect, args.timeout, args.speed)
+    for name, kind, extra in (("geofence", omnigcs.mission.FENCE, fence),
+                              ("rally point", omnigcs.mission.RALLY, rally)):
+        if extra is not None:
+            print(f"uploading {len(extra)} {name} items", flush=True)
+            omnigcs.mission.upload_or_fail(v, extra, mission_type=kind)
     print(f"uploading {len(items)} items", flush=True)
     for it in items:
         print(f"  {it.seq}: {enum_name('MAV_CMD', it.command)} frame {it.frame} "

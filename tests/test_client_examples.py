@@ -16,14 +16,15 @@ HERE = Path(__file__).resolve().parent
 REST = 0.25  # height of the resting vehicle's centre, m
 
 
-def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD", server=False):
+def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD", server=False, lists=False):
     """Runs an example; `runs_for_ever`: it loops until killed (goto.py),
     so the runner's timeout ends it; `server`: a mavsdk_server is started
-    for it (netns_run.py --server)."""
+    for it (netns_run.py --server); `lists`: the vehicle's mission, fence
+    and rally lists are downloaded after it (netns_run.py --lists)."""
     proc = subprocess.run(
         ["unshare", "-n", sys.executable, str(HERE / "clients/netns_run.py"), "--sitl", str(binary),
          "--example", str(HERE / "clients/mavsdk" / name), "--timeout", str(timeout)]
-        + (["--server"] if server else []),
+        + (["--server"] if server else []) + (["--lists"] if lists else []),
         capture_output=True, text=True, timeout=timeout + 60)
     assert proc.returncode == 0, proc.stderr[-2000:]
     seen = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -102,6 +103,15 @@ def test_mavsdk_do_orbit_circles_its_centre_facing_it(binary):
         p = min(settled, key=lambda q: abs(q[0] - t))
         face = math.atan2(east - p[2], north - p[1])
         assert abs(math.degrees(math.remainder(yaw - face, math.tau))) < 2.0, (t, yaw, face)
+
+
+def test_mavsdk_mission_import_uploads_the_plans_mission_and_rally_points(binary):
+    """mission_import.py: imports example-mission.plan (5 mission items, 2
+    rally points) and uploads both lists; the vehicle gives both back."""
+    seen = run_example(binary, "mission_import.py", timeout=30, mode="POSCTL", lists=True)
+    assert "5 mission items and2 rally items imported." in seen["output"], seen["output"]
+    assert "Mission uploaded" in seen["output"], seen["output"]
+    assert seen["lists"] == {"mission": [22, 16, 16, 16, 20], "fence": [], "rally": [5100, 5100]}, seen["lists"]
 
 
 def test_mavsdk_ftp_list_dir_lists_the_root(binary):

@@ -343,8 +343,8 @@ def test_long_texts_arrive_whole_in_chunks_and_acks_name_their_sender(sitl):
 def test_geofence_and_rally_lists_do_not_touch_the_mission(sitl):
     """The mission protocol's other lists (mission_type FENCE, RALLY) were
     taken for the mission: QGroundControl's empty fence upload cleared it.
-    They are answered as empty lists of their own type; uploads of items
-    are refused (not kept yet), and the mission stays."""
+    Each is answered as a list of its own type (tests/test_geofence.py
+    keeps them), and the mission stays."""
     points = ms.waypoint_mission([(0.0, 0.0, 3.0), (2.0, 0.0, 3.0)])
     assert ms.upload(sitl, points) == MAV.MAV_MISSION_ACCEPTED
     fence, rally = MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY
@@ -355,8 +355,8 @@ def test_geofence_and_rally_lists_do_not_touch_the_mission(sitl):
     count = sitl.recv("MISSION_COUNT", 5)
     assert (count.count, count.mission_type) == (0, rally)
     sitl.mav.mission_count_send(1, 1, 3, fence)
-    ack = sitl.recv("MISSION_ACK", 5)
-    assert (ack.type, ack.mission_type) == (MAV.MAV_MISSION_UNSUPPORTED, fence)
+    asked = sitl.recv("MISSION_REQUEST_INT", 5)
+    assert (asked.seq, asked.mission_type) == (0, fence)
     sitl.mav.mission_clear_all_send(1, 1, rally)
     assert sitl.recv("MISSION_ACK", 5).mission_type == rally
     assert len(ms.download(sitl)) == len(points), "the mission stays"

@@ -4,7 +4,11 @@ started in (`unshare -n`), watching over the GCS link with pymavlink.
 Prints one JSON object: the example's exit status and output, and what the
 vehicle did (track, attitude, modes, texts), in vehicle time.
 
-    unshare -n python netns_run.py --sitl BIN --example FILE [--timeout S] [--server]
+    unshare -n python netns_run.py --sitl BIN --example FILE [--timeout S] [--server] [--lists]
+
+The example runs in its own folder (mission_import.py opens its plan by a
+relative name). --lists: after it, the vehicle's mission, fence and rally
+lists are downloaded over the GCS link and reported (their items' commands).
 
 --server: start MAVSDK's own mavsdk_server first (gRPC port 50051, MAVLink
 udpin://0.0.0.0:14540), for examples that connect to a running server
@@ -31,6 +35,7 @@ def main():
     ap.add_argument("--example", required=True, help="the client example to run")
     ap.add_argument("--timeout", type=float, default=150.0, help="wall-time limit of the example, s")
     ap.add_argument("--server", action="store_true", help="start mavsdk_server on 50051 for the example")
+    ap.add_argument("--lists", action="store_true", help="download the mission, fence and rally lists after it")
     args = ap.parse_args()
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     sitl = subprocess.Popen([args.sitl, "run", "--speed", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -66,7 +71,7 @@ def main():
             # MAVSDK-Python's examples import the classic API as `mavsdk`.
             env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent / "classic"))
             run = subprocess.run([sys.executable, args.example], capture_output=True, text=True,
-                                 timeout=args.timeout, env=env)
+                                 timeout=args.timeout, env=env, cwd=Path(args.example).resolve().parent)
             rc, out = run.returncode, run.stdout + run.stderr
         except subprocess.TimeoutExpired as e:
             out = e.stdout.decode(errors="replace") if isinstance(e.stdout, bytes) else e.stdout or ""
@@ -74,6 +79,10 @@ def main():
         time.sleep(1.0)
         stop.set()
         thread.join(timeout=2)
+        if args.lists:
+            ms = omnigcs.mission
+            seen["lists"] = {name: [it.command for it in ms.download(watch, timeout=5.0, mission_type=kind)]
+                             for name, kind in (("mission", ms.MISSION), ("fence", ms.FENCE), ("rally", ms.RALLY))}
     finally:
         for proc in (server, sitl):
             if proc is not None:

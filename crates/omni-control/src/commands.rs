@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::commander::Commander;
+use crate::commander::{Commander, FailsafeAction};
 use crate::controller::FlightController;
 use crate::navigator::{Orbit, OrbitRequest};
 use crate::params::{
@@ -41,6 +41,17 @@ impl<const N: usize> FlightController<N> {
             Command::Reposition { position } => self.reposition(position),
             Command::Offboard(sp) => self.offboard(sp),
             Command::UploadMission(plan) => self.navigator.mission.upload(plan),
+            Command::UploadFence(fence) => {
+                self.commander.fence = fence;
+                Accepted
+            }
+            Command::UploadRally(points) => {
+                if !points.iter().all(|p| p.iter().all(|v| v.is_finite())) {
+                    return Denied("rally point not finite".into());
+                }
+                self.commander.rally = points;
+                Accepted
+            }
             Command::StartMission => {
                 self.navigator.mission.restart();
                 self.set_mode(Mode::Mission)
@@ -157,7 +168,23 @@ impl<const N: usize> FlightController<N> {
         if !self.estimator.healthy() {
             return Some("estimate not healthy (no attitude or position fix)".into());
         }
+        if let Some(why) = self.fence_refusal() {
+            return Some(why);
+        }
         Commander::moving(self.estimator.estimate(), self.params.get(COM_ARM_MAX_VEL))
+    }
+
+    /// Why the fence refuses arming here, if it does (PX4: outside the
+    /// geofence while GF_ACTION acts). Home moves here at arming, so only
+    /// the regions can refuse.
+    fn fence_refusal(&self) -> Option<String> {
+        let l = &self.gains.failsafe;
+        if l.fence_action == FailsafeAction::None {
+            return None;
+        }
+        let here = self.estimator.estimate().position;
+        let breach = self.commander.fence.breach(&here, &here, &l.fence)?;
+        Some(format!("vehicle {breach}"))
     }
 
     fn repair(&mut self, i: usize) -> CommandResult {

@@ -13,6 +13,7 @@ use crate::estimator::{Estimate, Estimator};
 use crate::failover::{Degraded, Failover, ACTION_DELAY};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
+use crate::geofence::Fence;
 use crate::mission::MissionPlan;
 use crate::navigator::{Done, NavContext, Navigator, Orbit};
 use crate::params::{self, Params};
@@ -36,6 +37,7 @@ macro_rules! context {
             reference_attitude: $fc.att_ref.attitude,
             offboard: $fc.commander.offboard.as_ref().map(|(sp, _)| sp),
             sticks: $fc.commander.sticks_fresh($fc.t, g.failsafe.sticks_timeout),
+            rally: &$fc.commander.rally,
             settings: g.nav,
         }
     }};
@@ -411,12 +413,23 @@ impl<const N: usize> FlightController<N> {
         self.commander.home
     }
 
-    /// Whether a geofence is set (GF_MAX_HOR_DIST or GF_MAX_VER_DIST above
-    /// 0) and whether the vehicle is outside it.
+    /// Whether a geofence is set (regions uploaded, or GF_MAX_HOR_DIST or
+    /// GF_MAX_VER_DIST above 0) and whether the vehicle is outside it.
     pub fn geofence(&self) -> (bool, bool) {
-        let l = &self.gains.failsafe;
-        let set = l.fence_horizontal > 0.0 || l.fence_vertical > 0.0;
+        let l = &self.gains.failsafe.fence;
+        let set =
+            !self.commander.fence.regions.is_empty() || l.horizontal > 0.0 || l.vertical > 0.0;
         (set, self.commander.failsafes.fence_breached())
+    }
+
+    /// The geofence's regions.
+    pub fn fence(&self) -> &Fence {
+        &self.commander.fence
+    }
+
+    /// The rally points, NED, m.
+    pub fn rally_points(&self) -> &[Vector3<f64>] {
+        &self.commander.rally
     }
 
     /// Rotors the controller has found failed.

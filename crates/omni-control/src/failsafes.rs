@@ -39,7 +39,9 @@ impl<const N: usize> FlightController<N> {
         let action = c.failsafes.manual_loss(c.mode, fresh, &l, &mut self.log);
         self.failsafe(action, "manual control loss");
         let (position, c) = (self.estimator.estimate().position, &mut self.commander);
-        let action = c.failsafes.geofence(&position, &c.home, &l, &mut self.log);
+        let action = c
+            .failsafes
+            .geofence(&position, &c.home, &c.fence, &l, &mut self.log);
         self.failsafe(action, "geofence");
     }
 

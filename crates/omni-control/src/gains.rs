@@ -7,6 +7,7 @@ use crate::commander::failsafe::{FailsafeAction, FailsafeLimits};
 use crate::estimator::EstimatorGains;
 use crate::failover::{AttitudeChoice, FailoverSettings};
 use crate::failure::FailureLimits;
+use crate::geofence::FenceLimits;
 use crate::navigator::NavSettings;
 use crate::params::*;
 use crate::pose::PoseGains;
@@ -52,8 +53,10 @@ impl Gains {
                 offboard_hold: p.get(COM_OBL_HOLD_T),
                 link_timeout: p.get(COM_DL_LOSS_T),
                 link_action: FailsafeAction::from_nav_dll_act(p.get(NAV_DLL_ACT)),
-                fence_horizontal: p.get(GF_MAX_HOR_DIST),
-                fence_vertical: p.get(GF_MAX_VER_DIST),
+                fence: FenceLimits {
+                    horizontal: p.get(GF_MAX_HOR_DIST),
+                    vertical: p.get(GF_MAX_VER_DIST),
+                },
                 fence_action: FailsafeAction::from_gf_action(p.get(GF_ACTION)),
                 fix_timeout: p.get(COM_POS_FS_DELAY),
                 sticks_timeout: p.get(COM_RC_LOSS_T),

@@ -19,6 +19,7 @@ pub mod failover;
 mod failsafes;
 pub mod failure;
 mod gains;
+pub mod geofence;
 pub mod mission;
 pub mod navigator;
 pub mod params;

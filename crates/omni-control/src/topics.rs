@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 use omni_model::{RotorVector, Wrench};
 
+use crate::geofence::Fence;
 use crate::mission::MissionPlan;
 use crate::navigator::manual::Sticks;
 use crate::navigator::orbit::OrbitRequest;
@@ -77,6 +78,11 @@ pub enum Command {
     Offboard(Setpoint),
     /// Replace the mission plan.
     UploadMission(MissionPlan),
+    /// Replace the geofence's regions.
+    UploadFence(Fence),
+    /// Replace the rally points (NED, m): a return goes to the nearest of
+    /// them and home (RTL_TYPE).
+    UploadRally(Vec<Vector3<f64>>),
     /// Start the mission from its first item (switches to AUTO.MISSION).
     StartMission,
     /// Make item `0-based index` the one flown next (the mode is unchanged).

@@ -248,11 +248,6 @@ impl Gateway {
         fc: &mut FlightController<N>,
         v: &Vitals<N>,
     ) -> Vec<MavMessage> {
-        if mavlink::Message::target_system_id(msg).is_some_and(for_our_system) {
-            if let Some(out) = mission::other_list(msg, from.into()) {
-                return out;
-            }
-        }
         use MavMessage as M;
         let t = v.t;
         match msg {
@@ -358,22 +353,22 @@ impl Gateway {
         let m = &mut self.mission;
         match msg {
             M::MISSION_COUNT(c) if for_us(c.target_system, c.target_component) => {
-                m.count(link, from.into(), c.count, fc, v.t)
+                m.count(link, from.into(), (c.count, c.mission_type), fc, v.t)
             }
             M::MISSION_ITEM_INT(it) if for_us(it.target_system, it.target_component) => {
                 m.item(link, it, fc)
             }
             M::MISSION_REQUEST_LIST(r) if for_us(r.target_system, r.target_component) => {
-                m.list(from)
+                m.list(from, r.mission_type)
             }
             M::MISSION_REQUEST_INT(r) if for_us(r.target_system, r.target_component) => {
-                m.get_int(r.seq, from)
+                m.get_int(r.seq, from, r.mission_type)
             }
             M::MISSION_REQUEST(r) if for_us(r.target_system, r.target_component) => {
-                m.get_float(r.seq, from)
+                m.get_float(r.seq, from, r.mission_type)
             }
             M::MISSION_CLEAR_ALL(c) if for_us(c.target_system, c.target_component) => {
-                m.clear(from.into(), fc)
+                m.clear(from.into(), c.mission_type, fc)
             }
             M::MISSION_SET_CURRENT(s) if for_our_system(s.target_system) => {
                 m.set_current(s.seq, fc)

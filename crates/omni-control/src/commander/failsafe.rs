@@ -4,6 +4,7 @@
 
 use nalgebra::Vector3;
 
+use crate::geofence::{Fence, FenceLimits};
 use crate::topics::{Log, Mode};
 
 /// What a failsafe does.
@@ -81,10 +82,8 @@ pub struct FailsafeLimits {
     pub link_timeout: f64,
     /// NAV_DLL_ACT.
     pub link_action: FailsafeAction,
-    /// GF_MAX_HOR_DIST, m (0: none).
-    pub fence_horizontal: f64,
-    /// GF_MAX_VER_DIST, m (0: none).
-    pub fence_vertical: f64,
+    /// GF_MAX_HOR_DIST and GF_MAX_VER_DIST.
+    pub fence: FenceLimits,
     /// GF_ACTION.
     pub fence_action: FailsafeAction,
     /// COM_POS_FS_DELAY: a fix missed this long is lost, s.
@@ -246,28 +245,26 @@ impl Failsafes {
         self.fence_breached
     }
 
-    /// Outside the fence around home: GF_ACTION (once per breach).
+    /// Outside the fence (its regions and the limits around home):
+    /// GF_ACTION, once per breach, the breach told.
     #[inline]
     pub fn geofence(
         &mut self,
         position: &Vector3<f64>,
         home: &Vector3<f64>,
+        fence: &Fence,
         l: &FailsafeLimits,
         log: &mut Log,
     ) -> FailsafeAction {
-        let d = position - home;
-        // A limit of 0 is no limit (PX4).
-        let beyond = |x: f64, limit: f64| limit > 0.0 && x > limit;
-        let out = beyond(d.xy().norm(), l.fence_horizontal) || beyond(-d.z, l.fence_vertical);
-        if !out {
+        let Some(breach) = fence.breach(position, home, &l.fence) else {
             self.fence_breached = false;
             return FailsafeAction::None;
-        }
+        };
         if self.fence_breached {
             return FailsafeAction::None;
         }
         self.fence_breached = true;
-        log.say(true, "geofence breached");
+        log.say(true, format!("geofence breached: {breach}"));
         l.fence_action
     }
 }
@@ -282,8 +279,10 @@ mod tests {
             offboard_hold: 5.0,
             link_timeout: 10.0,
             link_action: FailsafeAction::Return,
-            fence_horizontal: 5.0,
-            fence_vertical: 10.0,
+            fence: FenceLimits {
+                horizontal: 5.0,
+                vertical: 10.0,
+            },
             fence_action: FailsafeAction::Land,
             fix_timeout: 1.0,
             sticks_timeout: 0.5,
@@ -378,13 +377,25 @@ mod tests {
         assert_eq!(f.link_loss(20.0, &l, &mut log), FailsafeAction::None);
         f.link_alive(21.0, &mut log);
         assert_eq!(f.link_loss(31.5, &l, &mut log), FailsafeAction::Return);
-        let home = Vector3::zeros();
+        let (home, fence) = (Vector3::zeros(), Fence::default());
         let out = Vector3::new(4.0, 3.1, 0.0);
-        assert_eq!(f.geofence(&out, &home, &l, &mut log), FailsafeAction::Land);
-        assert_eq!(f.geofence(&out, &home, &l, &mut log), FailsafeAction::None);
-        assert_eq!(f.geofence(&home, &home, &l, &mut log), FailsafeAction::None);
+        assert_eq!(
+            f.geofence(&out, &home, &fence, &l, &mut log),
+            FailsafeAction::Land
+        );
+        assert_eq!(
+            f.geofence(&out, &home, &fence, &l, &mut log),
+            FailsafeAction::None
+        );
+        assert_eq!(
+            f.geofence(&home, &home, &fence, &l, &mut log),
+            FailsafeAction::None
+        );
         let high = Vector3::new(0.0, 0.0, -10.5);
-        assert_eq!(f.geofence(&high, &home, &l, &mut log), FailsafeAction::Land);
+        assert_eq!(
+            f.geofence(&high, &home, &fence, &l, &mut log),
+            FailsafeAction::Land
+        );
         let said: Vec<_> = log.take().into_iter().map(|e| e.text).collect();
         assert_eq!(
             said,
@@ -392,8 +403,8 @@ mod tests {
                 "failsafe: ground link lost",
                 "ground link regained",
                 "failsafe: ground link lost",
-                "geofence breached",
-                "geofence breached"
+                "geofence breached: farther from home than GF_MAX_HOR_DIST",
+                "geofence breached: higher above home than GF_MAX_VER_DIST"
             ]
         );
     }

@@ -9,6 +9,7 @@ pub mod land_detector;
 use nalgebra::Vector3;
 
 use crate::estimator::Estimate;
+use crate::geofence::Fence;
 use crate::navigator::Sticks;
 use crate::params::limits::ARM_MAX_RATE;
 use crate::setpoint::Setpoint;
@@ -35,6 +36,10 @@ pub struct Commander {
     pub sticks: Option<(Sticks, f64)>,
     /// Failsafe state.
     pub failsafes: Failsafes,
+    /// The geofence's regions (MISSION_TYPE_FENCE).
+    pub fence: Fence,
+    /// The rally points, NED, m (MISSION_TYPE_RALLY).
+    pub rally: Vec<Vector3<f64>>,
 }
 
 impl Default for Commander {
@@ -48,6 +53,8 @@ impl Default for Commander {
             offboard: None,
             sticks: None,
             failsafes: Failsafes::default(),
+            fence: Fence::default(),
+            rally: Vec::new(),
         }
     }
 }

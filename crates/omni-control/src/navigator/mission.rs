@@ -137,7 +137,7 @@ impl MissionExecutor {
                     self.run.timer = Some(c.t);
                     self.run.rtl = Rtl::default();
                 }
-                return self.run.rtl.step(c, t, land);
+                return self.run.rtl.step(c, t, land, log);
             }
             MissionItem::Jump { target, repeat } => {
                 self.jump(n, target, repeat);

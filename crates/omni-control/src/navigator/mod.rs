@@ -23,7 +23,7 @@ use crate::topics::{Log, Mode, Targets};
 pub use manual::{Manual, StickLimits, Sticks};
 pub use mission::MissionExecutor;
 pub use orbit::{Orbit, OrbitRequest, YawBehaviour};
-pub use rtl::Rtl;
+pub use rtl::{ReturnType, Rtl};
 pub use takeoff::Takeoff;
 
 /// What the navigator reads in one step.
@@ -47,6 +47,8 @@ pub struct NavContext<'a> {
     pub offboard: Option<&'a Setpoint>,
     /// The stick input, while fresh (COM_RC_LOSS_T).
     pub sticks: Option<&'a Sticks>,
+    /// The rally points, NED, m.
+    pub rally: &'a [Vector3<f64>],
     /// Settings from parameters.
     pub settings: NavSettings,
 }
@@ -62,6 +64,8 @@ pub struct NavSettings {
     pub touchdown_time: f64,
     /// RTL_RETURN_ALT, m.
     pub return_alt: f64,
+    /// RTL_TYPE: where a return goes.
+    pub return_type: ReturnType,
     /// MC_ORBIT_YAW_MOD: the yaw of an orbit that gives none.
     pub orbit_yaw: YawBehaviour,
     /// REF_POS_W: the position reference's bandwidth, rad/s.
@@ -78,6 +82,7 @@ impl NavSettings {
             land_speed: p.get(params::MPC_LAND_SPEED),
             touchdown_time: p.get(params::LNDMC_TRIG_TIME),
             return_alt: p.get(params::RTL_RETURN_ALT),
+            return_type: ReturnType::from_rtl_type(p.get(params::RTL_TYPE)),
             orbit_yaw: YawBehaviour::from_mavlink(p.get(params::MC_ORBIT_YAW_MOD) as u32)
                 .unwrap_or(YawBehaviour::FrontToCentre),
             position_omega: p.get(params::REF_POS_W),
@@ -114,6 +119,7 @@ impl<'a> NavContext<'a> {
             reference_attitude: estimate.attitude,
             offboard: None,
             sticks: None,
+            rally: &[],
             settings: NavSettings::default(),
         }
     }
@@ -228,7 +234,7 @@ impl Navigator {
             }
             Mode::Takeoff => self.takeoff.step(c),
             Mode::Land => land::descend(c, t, land),
-            Mode::Rtl => self.rtl.step(c, t, land),
+            Mode::Rtl => self.rtl.step(c, t, land, log),
             Mode::Mission => self.mission.step(c, t, land, log),
             Mode::Offboard => match c.offboard {
                 Some(Setpoint::Wrench(w)) => return (Some(*w), None),

@@ -57,6 +57,7 @@ parameters! {
     LNDMC_FFALL_THR: f64 = 2.0, [0.1, 10.0], "m/s^2", "specific force below which the vehicle is falling";
     LNDMC_FFALL_TTRI: f64 = 0.05, [0.02, 5.0], "s", "time falling that means in the air, not on the ground";
     RTL_RETURN_ALT: f64 = 5.0, [0.5, 200.0], "m", "altitude above home to return at";
+    RTL_TYPE: i32 = 0, [0, 1], "", "return to: 0 the nearest of home and the rally points, 1 the nearest rally point (home if none), as PX4";
     COM_ARM_MAX_VEL: f64 = 0.2, [0.01, 5.0], "m/s", "largest speed at which arming is allowed";
     COM_OF_LOSS_T: f64 = 0.5, [0.05, 60.0], "s", "offboard setpoints older than this are lost";
     COM_OBL_HOLD_T: f64 = 5.0, [0.0, 600.0], "s", "hold after offboard loss before landing";

@@ -13,7 +13,7 @@ use crate::geo::{Origin, PositionError};
 
 /// An item's position as local NED (m), by its frame. `home_z` is home's
 /// NED z (m), for altitudes relative to home.
-fn position(
+pub(crate) fn position(
     it: &MISSION_ITEM_INT_DATA,
     params: &Params,
     home_z: f64,
@@ -174,7 +174,7 @@ pub fn convert(
 }
 
 /// What a refusal's code names, for the STATUSTEXT beside it.
-fn what(r: MavMissionResult) -> &'static str {
+pub(crate) fn what(r: MavMissionResult) -> &'static str {
     use MavMissionResult::*;
     match r {
         MAV_MISSION_INVALID_PARAM5_X => "latitude or x",

@@ -1,13 +1,17 @@
-//! The mission protocol (mission_type 0): upload with retries, download
-//! (MISSION_ITEM_INT, or float MISSION_ITEM as PX4 answers a plain
-//! MISSION_REQUEST), clear, set current, and progress (MISSION_CURRENT,
-//! MISSION_ITEM_REACHED). Items are kept as uploaded, so that a download
-//! gives back exactly what was sent; [`items`] maps them onto the plan.
+//! The mission protocol for its three lists (MAV_MISSION_TYPE_MISSION,
+//! FENCE and RALLY; every message names its list): upload with retries,
+//! download (MISSION_ITEM_INT, or float MISSION_ITEM as PX4 answers a plain
+//! MISSION_REQUEST), clear (ALL clears the three), set current, and the
+//! mission's progress (MISSION_CURRENT, MISSION_ITEM_REACHED). Items are
+//! kept as uploaded, so that a download gives back exactly what was sent;
+//! [`items`] maps the mission onto the plan, [`fence`] the other two.
 
+pub mod fence;
 pub mod items;
 
 use mavlink::common::*;
 use mavlink::MavHeader;
+use omni_control::geofence::Fence;
 use omni_control::mission::MissionPlan;
 use omni_control::{Command, CommandResult, FlightController};
 
@@ -38,23 +42,18 @@ impl From<&MavHeader> for Peer {
     }
 }
 
-/// MISSION_REQUEST_INT for item `seq`, to `to`.
-pub fn request(seq: u16, to: Peer) -> MavMessage {
+/// MISSION_REQUEST_INT for item `seq` of a list of `kind`, to `to`.
+pub fn request(seq: u16, to: Peer, kind: MavMissionType) -> MavMessage {
     MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
         seq,
         target_system: to.system,
         target_component: to.component,
-        ..Default::default()
+        mission_type: kind,
     })
 }
 
-/// MISSION_ACK with a result, to `to`.
-pub fn ack(result: MavMissionResult, to: Peer) -> MavMessage {
-    typed_ack(result, to, MavMissionType::MAV_MISSION_TYPE_MISSION)
-}
-
 /// MISSION_ACK with a result for a list of `kind`, to `to`.
-fn typed_ack(result: MavMissionResult, to: Peer, kind: MavMissionType) -> MavMessage {
+pub fn ack(result: MavMissionResult, to: Peer, kind: MavMissionType) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: to.system,
         target_component: to.component,
@@ -64,53 +63,25 @@ fn typed_ack(result: MavMissionResult, to: Peer, kind: MavMissionType) -> MavMes
     })
 }
 
-/// The protocol for the lists other than the mission (geofence, rally
-/// points), which this SITL does not keep: an empty list to download,
-/// clearing and empty uploads accepted, uploads of items refused; each
-/// answer names its list. None for the mission's own messages (and
-/// MAV_MISSION_TYPE_ALL, which clears the mission). Without this, an empty
-/// fence upload (QGroundControl sends one) cleared the mission.
-pub fn other_list(msg: &MavMessage, to: Peer) -> Option<Vec<MavMessage>> {
+/// A list's place among the three kept (None for MAV_MISSION_TYPE_ALL).
+fn slot(kind: MavMissionType) -> Option<usize> {
     use MavMissionType::*;
-    let kind = match msg {
-        MavMessage::MISSION_COUNT(m) => m.mission_type,
-        MavMessage::MISSION_REQUEST_LIST(m) => m.mission_type,
-        MavMessage::MISSION_CLEAR_ALL(m) => m.mission_type,
-        MavMessage::MISSION_ITEM_INT(m) => m.mission_type,
-        MavMessage::MISSION_REQUEST_INT(m) => m.mission_type,
-        _ => return None,
-    };
-    if matches!(kind, MAV_MISSION_TYPE_MISSION | MAV_MISSION_TYPE_ALL) {
-        return None;
+    match kind {
+        MAV_MISSION_TYPE_MISSION => Some(0),
+        MAV_MISSION_TYPE_FENCE => Some(1),
+        MAV_MISSION_TYPE_RALLY => Some(2),
+        MAV_MISSION_TYPE_ALL => None,
     }
-    let accepted = MavMissionResult::MAV_MISSION_ACCEPTED;
-    Some(match msg {
-        MavMessage::MISSION_REQUEST_LIST(_) => {
-            vec![MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-                count: 0,
-                target_system: to.system,
-                target_component: to.component,
-                mission_type: kind,
-                ..Default::default()
-            })]
-        }
-        MavMessage::MISSION_COUNT(m) if m.count == 0 => vec![typed_ack(accepted, to, kind)],
-        MavMessage::MISSION_CLEAR_ALL(_) => vec![typed_ack(accepted, to, kind)],
-        MavMessage::MISSION_COUNT(_) => {
-            let mut out = statustext(true, &format!("{kind:?} lists are not kept: refused"));
-            out.push(typed_ack(
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                to,
-                kind,
-            ));
-            out
-        }
-        _ => vec![typed_ack(
-            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-            to,
-            kind,
-        )],
-    })
+}
+
+/// A list emptied in the controller.
+fn cleared<const N: usize>(kind: MavMissionType, fc: &mut FlightController<N>) {
+    use MavMissionType::*;
+    fc.command(match kind {
+        MAV_MISSION_TYPE_FENCE => Command::UploadFence(Fence::default()),
+        MAV_MISSION_TYPE_RALLY => Command::UploadRally(Vec::new()),
+        _ => Command::UploadMission(MissionPlan::default()),
+    });
 }
 
 /// An upload in progress.
@@ -120,6 +91,8 @@ struct Upload {
     link: usize,
     /// Who uploads: every request and the ack go there.
     peer: Peer,
+    /// Which list.
+    kind: MavMissionType,
     /// Items expected.
     count: u16,
     /// Items received, in order.
@@ -130,12 +103,12 @@ struct Upload {
     retries: u8,
 }
 
-/// The mission's MAVLink side.
+/// The mission protocol's MAVLink side.
 #[derive(Debug, Clone, Default)]
 pub struct MissionLink {
-    /// Items as last accepted.
-    items: Vec<MISSION_ITEM_INT_DATA>,
-    /// Upload in progress.
+    /// Items as last accepted: the mission, the fence, the rally points.
+    lists: [Vec<MISSION_ITEM_INT_DATA>; 3],
+    /// Upload in progress (one at a time, of any list, as PX4).
     upload: Option<Upload>,
     /// How many items reached were told (of the controller's count).
     reached_told: u64,
@@ -149,34 +122,38 @@ impl MissionLink {
         self.reached_told = 0;
     }
 
-    /// MISSION_COUNT: an upload begins (0 clears the mission).
+    /// MISSION_COUNT: an upload of a list begins (0 clears the list).
     pub fn count<const N: usize>(
         &mut self,
         link: usize,
         from: Peer,
-        count: u16,
+        (count, kind): (u16, MavMissionType),
         fc: &mut FlightController<N>,
         t: f64,
     ) -> Vec<MavMessage> {
+        let Some(slot) = slot(kind) else {
+            return vec![ack(MavMissionResult::MAV_MISSION_UNSUPPORTED, from, kind)];
+        };
         if count == 0 {
-            fc.command(Command::UploadMission(MissionPlan::default()));
-            self.items.clear();
+            cleared(kind, fc);
+            self.lists[slot].clear();
             self.upload = None;
-            return vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, from)];
+            return vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, from, kind)];
         }
         self.upload = Some(Upload {
             link,
             peer: from,
+            kind,
             count,
             items: Vec::new(),
             asked: t,
             retries: 0,
         });
-        vec![request(0, from)]
+        vec![request(0, from, kind)]
     }
 
     /// MISSION_ITEM_INT of an upload on this link: the next request, or
-    /// the plan given to the controller and the ack.
+    /// the list given to the controller and the ack.
     pub fn item<const N: usize>(
         &mut self,
         link: usize,
@@ -186,47 +163,64 @@ impl MissionLink {
         let Some(up) = self.upload.as_mut().filter(|u| u.link == link) else {
             return vec![];
         };
-        let peer = up.peer;
-        if usize::from(it.seq) != up.items.len() {
+        let (peer, kind) = (up.peer, up.kind);
+        if usize::from(it.seq) != up.items.len() || it.mission_type != kind {
             // Out of order (a retry crossed a reply): ask again for the one we need.
-            return vec![request(up.items.len() as u16, peer)];
+            return vec![request(up.items.len() as u16, peer, kind)];
         }
         up.items.push(it.clone());
         up.retries = 0;
         if up.items.len() < usize::from(up.count) {
-            return vec![request(up.items.len() as u16, peer)];
+            return vec![request(up.items.len() as u16, peer, kind)];
         }
         let items = std::mem::take(&mut up.items);
         self.upload = None;
-        self.accept(items, peer, fc)
+        self.accept(kind, items, peer, fc)
     }
 
     /// A complete upload: mapped, checked, and given to the controller.
     fn accept<const N: usize>(
         &mut self,
+        kind: MavMissionType,
         items: Vec<MISSION_ITEM_INT_DATA>,
         to: Peer,
         fc: &mut FlightController<N>,
     ) -> Vec<MavMessage> {
+        use MavMissionType::*;
         let home_z = if fc.armed() {
             fc.home().z
         } else {
             fc.estimate().position.z
         };
+        let name = match kind {
+            MAV_MISSION_TYPE_FENCE => "geofence",
+            MAV_MISSION_TYPE_RALLY => "rally points",
+            _ => "mission",
+        };
         let refused = |why: String, result| {
-            let mut out = statustext(true, &format!("mission refused: {why}"));
-            out.push(ack(result, to));
+            let mut out = statustext(true, &format!("{name} refused: {why}"));
+            out.push(ack(result, to, kind));
             out
         };
-        let plan = match items::plan(&items, fc.params(), home_z) {
-            Ok(plan) => plan,
+        let p = fc.params();
+        let command = match kind {
+            MAV_MISSION_TYPE_FENCE => fence::fence(&items, p).map(Command::UploadFence),
+            MAV_MISSION_TYPE_RALLY => fence::rally(&items, p, home_z).map(Command::UploadRally),
+            _ => items::plan(&items, p, home_z).map(Command::UploadMission),
+        };
+        let command = match command {
+            Ok(command) => command,
             Err((result, why)) => return refused(why, result),
         };
-        match fc.command(Command::UploadMission(plan)) {
+        match fc.command(command) {
             CommandResult::Accepted => {
-                self.items = items;
-                self.reached_told = 0;
-                vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, to)]
+                if kind == MAV_MISSION_TYPE_MISSION {
+                    self.reached_told = 0;
+                }
+                if let Some(slot) = slot(kind) {
+                    self.lists[slot] = items;
+                }
+                vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, to, kind)]
             }
             CommandResult::Denied(why) | CommandResult::TemporarilyRejected(why) => {
                 refused(why, MavMissionResult::MAV_MISSION_INVALID)
@@ -234,38 +228,54 @@ impl MissionLink {
         }
     }
 
-    /// MISSION_REQUEST_LIST: the count, to the sender.
-    pub fn list(&self, from: &MavHeader) -> Vec<MavMessage> {
-        vec![MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: self.items.len() as u16,
-            target_system: from.system_id,
-            target_component: from.component_id,
-            ..Default::default()
-        })]
+    /// The list of `kind` (MAV_MISSION_TYPE_ALL is none).
+    fn kept(&self, kind: MavMissionType) -> Result<&[MISSION_ITEM_INT_DATA], MavMissionResult> {
+        let i = slot(kind).ok_or(MavMissionResult::MAV_MISSION_UNSUPPORTED)?;
+        Ok(&self.lists[i])
+    }
+
+    /// MISSION_REQUEST_LIST: the count of the list, to the sender.
+    pub fn list(&self, from: &MavHeader, kind: MavMissionType) -> Vec<MavMessage> {
+        vec![match self.kept(kind) {
+            Ok(items) => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: items.len() as u16,
+                target_system: from.system_id,
+                target_component: from.component_id,
+                mission_type: kind,
+                ..Default::default()
+            }),
+            Err(r) => ack(r, from.into(), kind),
+        }]
+    }
+
+    /// Item `seq` of the list of `kind` as uploaded.
+    fn kept_item(
+        &self,
+        seq: u16,
+        kind: MavMissionType,
+    ) -> Result<&MISSION_ITEM_INT_DATA, MavMissionResult> {
+        self.kept(kind)?
+            .get(usize::from(seq))
+            .ok_or(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE)
     }
 
     /// MISSION_REQUEST_INT: the item as uploaded, to the sender.
-    pub fn get_int(&self, seq: u16, from: &MavHeader) -> Vec<MavMessage> {
-        match self.items.get(usize::from(seq)) {
-            Some(it) => vec![MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+    pub fn get_int(&self, seq: u16, from: &MavHeader, kind: MavMissionType) -> Vec<MavMessage> {
+        vec![match self.kept_item(seq, kind) {
+            Ok(it) => MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
                 target_system: from.system_id,
                 target_component: from.component_id,
                 ..it.clone()
-            })],
-            None => vec![ack(
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-                from.into(),
-            )],
-        }
+            }),
+            Err(r) => ack(r, from.into(), kind),
+        }]
     }
 
     /// MISSION_REQUEST (float): as PX4, a float MISSION_ITEM.
-    pub fn get_float(&self, seq: u16, from: &MavHeader) -> Vec<MavMessage> {
-        let Some(it) = self.items.get(usize::from(seq)) else {
-            return vec![ack(
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-                from.into(),
-            )];
+    pub fn get_float(&self, seq: u16, from: &MavHeader, kind: MavMissionType) -> Vec<MavMessage> {
+        let it = match self.kept_item(seq, kind) {
+            Ok(it) => it,
+            Err(r) => return vec![ack(r, from.into(), kind)],
         };
         let local = matches!(it.frame, MavFrame::MAV_FRAME_LOCAL_NED);
         let coordinate = |v: i32| {
@@ -290,20 +300,34 @@ impl MissionLink {
             frame: it.frame,
             current: it.current,
             autocontinue: it.autocontinue,
-            ..Default::default()
+            mission_type: kind,
         })]
     }
 
-    /// MISSION_CLEAR_ALL.
+    /// MISSION_CLEAR_ALL of a list (ALL: of the three).
     pub fn clear<const N: usize>(
         &mut self,
         from: Peer,
+        kind: MavMissionType,
         fc: &mut FlightController<N>,
     ) -> Vec<MavMessage> {
-        fc.command(Command::UploadMission(MissionPlan::default()));
-        self.items.clear();
-        self.reached_told = 0;
-        vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, from)]
+        use MavMissionType::*;
+        for k in [
+            MAV_MISSION_TYPE_MISSION,
+            MAV_MISSION_TYPE_FENCE,
+            MAV_MISSION_TYPE_RALLY,
+        ] {
+            if kind == k || kind == MAV_MISSION_TYPE_ALL {
+                cleared(k, fc);
+                if let Some(slot) = slot(k) {
+                    self.lists[slot].clear();
+                }
+            }
+        }
+        if matches!(kind, MAV_MISSION_TYPE_MISSION | MAV_MISSION_TYPE_ALL) {
+            self.reached_told = 0;
+        }
+        vec![ack(MavMissionResult::MAV_MISSION_ACCEPTED, from, kind)]
     }
 
     /// MISSION_SET_CURRENT: MISSION_CURRENT when accepted.
@@ -332,12 +356,13 @@ impl MissionLink {
         }
         up.asked = t;
         up.retries += 1;
-        let peer = up.peer;
+        let (peer, kind) = (up.peer, up.kind);
         if up.retries > RETRIES {
             self.upload = None;
-            return Some(ack(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED, peer));
+            let cancelled = MavMissionResult::MAV_MISSION_OPERATION_CANCELLED;
+            return Some(ack(cancelled, peer, kind));
         }
-        Some(request(up.items.len() as u16, peer))
+        Some(request(up.items.len() as u16, peer, kind))
     }
 
     /// Progress for every link: MISSION_ITEM_REACHED for each item reached
@@ -358,7 +383,7 @@ impl MissionLink {
             .collect();
         self.reached_told = p.reached_count;
         let current = p.current as u16;
-        if self.current_told != Some(current) && !self.items.is_empty() {
+        if self.current_told != Some(current) && !self.lists[0].is_empty() {
             self.current_told = Some(current);
             out.push(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
                 seq: current,

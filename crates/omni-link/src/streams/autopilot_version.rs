@@ -16,7 +16,9 @@ pub fn build<const N: usize>(_: &Snapshot<N>) -> MavMessage {
             | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
             | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
             | C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
-            | C::MAV_PROTOCOL_CAPABILITY_FTP,
+            | C::MAV_PROTOCOL_CAPABILITY_FTP
+            | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+            | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
         uid: 0x6f6d_6e69,
         flight_sw_version: (1 << 24) | (15 << 16) | 0xff,
         ..Default::default()
@@ -38,6 +40,8 @@ mod tests {
                 | C::MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | C::MAV_PROTOCOL_CAPABILITY_FTP
+                | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
         ));
     }
 }
