@@ -4,11 +4,13 @@ free port), and the test checks what a user would: the exit status and
 what the script printed (and wrote)."""
 
 import json
+import math
 import re
 
 import pytest
 
 import omnigcs
+from omnigcs import MAV
 
 NAMES = ["takeoff_land.py", "mission.py", "offboard.py", "wrench_replay.py", "params.py", "plot_tlog.py",
          "mavsdk_offboard.py"]
@@ -64,6 +66,41 @@ def test_mission_waypoint_list_reached_in_order(vehicle, script_at):
     assert reached == [0, 1, 2, 3], out
     assert "NAV_TAKEOFF" in out.split("reached item 0")[1].splitlines()[0]
     assert "landed and disarmed" in out
+
+
+def test_mission_plan_uploads_its_geofence_and_rally_points_and_returns_to_the_rally_point(vehicle, script_at,
+                                                                                             tmp_path):
+    """A QGroundControl plan with a fence (an inclusion polygon, an
+    exclusion circle) and a rally point: mission.py uploads the three lists;
+    the mission's RTL lands at the rally point (nearer than home), and the
+    vehicle gives the fence and the rally point back."""
+    def at(n, e):
+        lat, lon = omnigcs.units.ned_to_latlon(n, e)
+        return [lat * 1e-7, lon * 1e-7]
+
+    def simple(cmd, frame, params):
+        return {"type": "SimpleItem", "autoContinue": True, "command": cmd, "frame": frame, "params": params}
+    plan = {"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+            "geoFence": {"version": 2, "polygons": [{"inclusion": True, "version": 1,
+                                                     "polygon": [at(-20, -20), at(20, -20), at(20, 20), at(-20, 20)]}],
+                         "circles": [{"inclusion": False, "version": 1, "circle": {"center": at(-8, 0), "radius": 3}}]},
+            "rallyPoints": {"version": 2, "points": [at(12, 4) + [0]]},
+            "mission": {"version": 2, "firmwareType": 12, "plannedHomePosition": [47.397742, 8.545594, 488],
+                        "items": [simple(22, 3, [0, 0, 0, None] + at(0, 0) + [2]),
+                                  simple(16, 3, [0, 0, 0, None] + at(10, 0) + [2]),
+                                  simple(20, 2, [0, 0, 0, 0, 0, 0, 0])]}}
+    path = tmp_path / "fenced.plan"
+    path.write_text(json.dumps(plan))
+    out = ok(script_at(vehicle, "mission.py", path, timeout=90))
+    assert "uploading 5 geofence items" in out and "uploading 1 rally point items" in out, out
+    assert "landed and disarmed" in out, out
+    link = vehicle.connect(timeout=5.0, verbose=False)
+    fence = omnigcs.mission.download(link, mission_type=omnigcs.mission.FENCE)
+    assert [f.command for f in fence] == [MAV.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION] * 4 + [
+        MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION]
+    assert len(omnigcs.mission.download(link, mission_type=omnigcs.mission.RALLY)) == 1
+    pos = link.position()
+    assert math.hypot(pos.x - 12.0, pos.y - 4.0) < 0.15, (pos.x, pos.y)
 
 
 def test_mission_plan_with_an_unsupported_item_is_refused(vehicle, script_at, tmp_path):
