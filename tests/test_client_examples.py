@@ -140,7 +140,8 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     # The sticks were never lost while it ran; once it is ended, they are:
     # PX4's RC-loss failsafe (NAV_RCL_ACT 2) returns, and that comes last.
     texts = seen["texts"]
-    assert texts[-3:] == ["failsafe: manual control lost", "failsafe (manual control loss): Rtl", "mode Rtl"], texts
+    assert texts[-4:-1] == ["failsafe: manual control lost", "failsafe (manual control loss): Rtl", "mode Rtl"], texts
+    assert texts[-1].startswith("RTL: to home"), texts
     assert sum("failsafe" in t for t in texts) == 2, texts
 
 

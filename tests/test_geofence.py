@@ -17,6 +17,7 @@ import pytest
 import omnigcs
 from omnigcs import MAV, mode_of
 from test_failsafes import horizontal, interval, is_disarmed, on_the_ground, param, setpoint, text_index, texts_since
+from test_mavsdk import first
 
 ms = omnigcs.mission
 ACCEPTED = MAV.MAV_MISSION_ACCEPTED
@@ -233,14 +234,6 @@ def test_a_return_lands_at_the_nearest_of_home_and_the_rally_points(sitl, take_o
     goal = home[:2] if rally is None else (home[0] + points[rally - 1][0], home[1] + points[rally - 1][1])
     final = sitl.track[-1]
     assert horizontal(final[1:], goal) < 0.1 and abs(final[3] - omnigcs.units.REST_Z) < 0.05, (goal, final)
-
-
-async def first(gen, cond, timeout):
-    async def scan():
-        async for item in gen:
-            if cond(item):
-                return item
-    return await asyncio.wait_for(scan(), timeout)
 
 
 def test_mavsdk_fence_and_rally_point_a_breach_returns_to_the_rally_point(start_sitl):

@@ -105,7 +105,11 @@ pub struct Allocator<const N: usize = 8> {
     method: Method,
     y: Effectiveness<N>,
     weights: Weights,
-    /// Thrust limits of the rotors, N.
+    /// Thrust limits of the rotors at their rated top speed, N.
+    rated: (RotorVector<N>, RotorVector<N>),
+    /// The share of the rated top speed the supply allows, 0..1.
+    supply: f64,
+    /// Thrust limits of the rotors now (rated, scaled by the supply), N.
     limits: (RotorVector<N>, RotorVector<N>),
     /// The full box: the limits, zero for fixed (failed or held) rotors, N.
     full: (RotorVector<N>, RotorVector<N>),
@@ -231,6 +235,8 @@ impl<const N: usize> Allocator<N> {
             method,
             y: *vehicle.effectiveness(),
             weights: default_weights(),
+            rated: limits,
+            supply: 1.0,
             limits,
             full: limits,
             saturation_band: limits,
@@ -358,6 +364,30 @@ impl<const N: usize> Allocator<N> {
     /// The band's hysteresis (when a change of a rotor's side is worth it).
     pub fn set_band_hysteresis(&mut self, h: band::Hysteresis) {
         self.band.hysteresis = h;
+    }
+
+    /// The share (0..1) of their rated top speed the drives reach on the
+    /// battery now: the speed limits scale by it, the thrust limits by its
+    /// square (thrust goes as n|n|).
+    pub fn set_supply(&mut self, fraction: f64) {
+        let f = if fraction.is_finite() {
+            fraction.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        if f == self.supply {
+            return;
+        }
+        self.supply = f;
+        self.limits = (self.rated.0 * (f * f), self.rated.1 * (f * f));
+        let v = &self.speeds;
+        self.speed_limits = (v.min_speeds() * f, v.max_speeds() * f);
+        self.refresh();
+    }
+
+    /// The share of the rated top speed the allocation allows (0..1).
+    pub fn supply(&self) -> f64 {
+        self.supply
     }
 
     /// Marks rotors failed (thrust held at 0); allocation goes on with the rest.

@@ -4,9 +4,11 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_alloc::analysis::{hover, Hover};
 use omni_alloc::{Allocator, Method};
-use omni_model::sensing::Reading;
+use omni_model::esc::speed_fraction;
+use omni_model::sensing::{BatteryReading, Reading};
 use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY};
 
+use crate::commander::battery::Level;
 use crate::commander::{Commander, FailsafeAction, LandDetector};
 use crate::demand;
 use crate::estimator::{Estimate, Estimator};
@@ -16,7 +18,7 @@ use crate::gains::Gains;
 use crate::geofence::Fence;
 use crate::mission::MissionPlan;
 use crate::navigator::{Done, NavContext, Navigator, Orbit};
-use crate::params::{self, Params};
+use crate::params::{self, limits, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
 use crate::setpoint::{Rotation, Translation};
@@ -53,6 +55,10 @@ pub struct FlightController<const N: usize = 8> {
     failover: Failover,
     /// A failure's action and when it is due, s.
     pub(crate) failure_action: Option<(f64, FailsafeAction)>,
+    /// The battery as last measured.
+    pub(crate) battery: BatteryReading,
+    /// When the allocation last took the supply's top speed, s.
+    supply_at: f64,
     /// DO_CHANGE_SPEED outside a mission: the position reference's speed
     /// limit instead of REF_VEL_MAX, m/s.
     pub(crate) speed_override: Option<f64>,
@@ -93,6 +99,8 @@ impl<const N: usize> FlightController<N> {
             failures: FailureDetector::new(vehicle),
             failover: Failover::default(),
             failure_action: None,
+            battery: BatteryReading::default(),
+            supply_at: f64::NEG_INFINITY,
             speed_override: None,
             commander: Commander::default(),
             land: LandDetector::default(),
@@ -118,6 +126,7 @@ impl<const N: usize> FlightController<N> {
         self.refresh_gains();
         self.estimator.update(r, &self.gains.est);
         self.detect_failures(r);
+        self.follow_supply(r.battery);
         if !self.commander.armed {
             self.follow_estimate();
             if !self.commander.home_fixed && self.land.on_ground() {
@@ -193,6 +202,23 @@ impl<const N: usize> FlightController<N> {
         self.pose.reset();
         self.last = Output::idle();
         &self.last
+    }
+
+    /// The battery's voltage caps the drives' top speed: the allocation
+    /// takes the new cap when it moved by SUPPLY_STEP (at most every
+    /// SUPPLY_EVERY s; its QP is built again), the hover margin with it.
+    fn follow_supply(&mut self, b: BatteryReading) {
+        self.battery = b;
+        let cells = self.params.get(params::BAT1_N_CELLS) as u32;
+        let f = speed_fraction(b.voltage, cells);
+        let moved = (f - self.alloc.supply()).abs() >= limits::SUPPLY_STEP;
+        if moved && self.t - self.supply_at >= limits::SUPPLY_EVERY {
+            self.supply_at = self.t;
+            self.alloc.set_supply(f);
+            if let Ok(h) = hover(&self.vehicle, &self.alloc) {
+                self.hover = h;
+            }
+        }
     }
 
     fn detect_failures(&mut self, r: &Reading<N>) {
@@ -420,6 +446,11 @@ impl<const N: usize> FlightController<N> {
         let set =
             !self.commander.fence.regions.is_empty() || l.horizontal > 0.0 || l.vertical > 0.0;
         (set, self.commander.failsafes.fence_breached())
+    }
+
+    /// The battery's level (BAT_*_THR) reached.
+    pub fn battery_level(&self) -> Level {
+        self.commander.battery.level()
     }
 
     /// The geofence's regions.

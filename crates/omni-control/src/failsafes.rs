@@ -1,6 +1,7 @@
 //! The failsafes' step: each check of `commander::failsafe` asked in turn
 //! (offboard loss and its hold, a rotor failure's action, the fixes, the
-//! sticks, the ground link, the geofence) and the mode a triggered one flies.
+//! sticks, the ground link, the geofence, the battery) and the mode a
+//! triggered one flies.
 
 use crate::commander::FailsafeAction;
 use crate::controller::FlightController;
@@ -43,6 +44,9 @@ impl<const N: usize> FlightController<N> {
             .failsafes
             .geofence(&position, &c.home, &c.fence, &l, &mut self.log);
         self.failsafe(action, "geofence");
+        let (remaining, c) = (self.battery.remaining, &mut self.commander);
+        let action = c.battery.check(remaining, &l.battery, &mut self.log);
+        self.failsafe(action, "battery");
     }
 
     /// A failsafe's mode, unless on the ground, in it already, or landing.

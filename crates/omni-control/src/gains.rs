@@ -4,6 +4,7 @@
 use omni_alloc::Weights;
 
 use crate::commander::failsafe::{FailsafeAction, FailsafeLimits};
+use crate::commander::BatteryLimits;
 use crate::estimator::EstimatorGains;
 use crate::failover::{AttitudeChoice, FailoverSettings};
 use crate::failure::FailureLimits;
@@ -61,6 +62,14 @@ impl Gains {
                 fix_timeout: p.get(COM_POS_FS_DELAY),
                 sticks_timeout: p.get(COM_RC_LOSS_T),
                 sticks_action: FailsafeAction::from_nav_rcl_act(p.get(NAV_RCL_ACT)),
+                battery: BatteryLimits {
+                    thresholds: [
+                        p.get(BAT_LOW_THR),
+                        p.get(BAT_CRIT_THR),
+                        p.get(BAT_EMERGEN_THR),
+                    ],
+                    action: p.get(COM_LOW_BAT_ACT),
+                },
             },
             failure: FailureLimits {
                 tolerance: p.get(FD_ROTOR_TOL),

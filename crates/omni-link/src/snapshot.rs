@@ -3,6 +3,7 @@
 //! stream builder is a pure function of it.
 
 use nalgebra::{UnitQuaternion, Vector3};
+use omni_control::commander::battery::Level;
 use omni_control::estimator::Estimate;
 use omni_control::navigator::Orbit;
 use omni_control::params::OFF_F_MAX;
@@ -109,6 +110,8 @@ pub struct Snapshot<const N: usize = 8> {
     pub position_fix: bool,
     /// Frames dropped for want of a valid signature.
     pub dropped: u64,
+    /// The battery's level (BAT_*_THR) reached.
+    pub battery_level: Level,
     /// What the shell measured.
     pub vitals: Vitals<N>,
 }
@@ -138,6 +141,7 @@ impl<const N: usize> Snapshot<N> {
             position_fix: fc.fix_ages().1 < 0.5,
             off_f_max: fc.params().get(OFF_F_MAX),
             dropped,
+            battery_level: fc.battery_level(),
             vitals: *v,
         }
     }
@@ -182,6 +186,7 @@ impl<const N: usize> Snapshot<N> {
             position_fix: true,
             off_f_max: 50.0,
             dropped: 0,
+            battery_level: Level::Fine,
             vitals: Vitals::resting(t),
         }
     }

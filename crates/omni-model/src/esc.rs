@@ -13,6 +13,26 @@
 
 use crate::vehicle::{EscSpec, RotorVector};
 
+/// Cell voltage at which a drive still reaches its rotor's rated top
+/// speed, V: the rating holds down to a pack near empty (the simulated
+/// pack's cell reaches 3.6 V at 14 % remaining), and below it, or under a
+/// heavy load's sag, the top speed falls with the voltage.
+pub const CELL_NOMINAL: f64 = 3.6;
+
+/// The share (0..1) of its rated top speed a drive reaches on a supply of
+/// `voltage` (V, under load) from `cells` cells: a motor's top speed goes
+/// with its voltage (Kv), capped at the rating, so a full pack gives the
+/// rating and a sagging one less.
+#[inline]
+pub fn speed_fraction(voltage: f64, cells: u32) -> f64 {
+    let f = voltage / (f64::from(cells) * CELL_NOMINAL);
+    if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
 /// A motor spinning slower than this share of its band counts as stopped.
 pub const STOPPED_SHARE_OF_BAND: f64 = 0.1;
 

@@ -37,6 +37,27 @@ pub struct Reading<const N: usize = 8> {
     pub position: Option<PositionFix>,
     /// ESC telemetry: rotor speeds, rad/s (signed).
     pub rotor_speeds: RotorVector<N>,
+    /// The battery's power module.
+    pub battery: BatteryReading,
+}
+
+/// What the battery's power module measures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatteryReading {
+    /// Terminal voltage under load, V.
+    pub voltage: f64,
+    /// Remaining charge, 0..1.
+    pub remaining: f64,
+}
+
+impl Default for BatteryReading {
+    /// A full 4S pack at rest (16.8 V).
+    fn default() -> Self {
+        BatteryReading {
+            voltage: 16.8,
+            remaining: 1.0,
+        }
+    }
 }
 
 /// A fix of the sensors that a failure can be injected into.

@@ -59,6 +59,21 @@ impl Battery {
         self.current = power / (self.efficiency * self.voltage().max(1.0));
         self.used_mah += self.current * dt * MAH_PER_AS;
     }
+
+    /// PX4 SITL's simulated drain (SIM_BAT_DRAIN): the charge also falls
+    /// from full to `floor` (0..1 remaining) in `period` s, for `dt` s, and
+    /// not below `floor` by this drain (a period of 0 is none).
+    #[inline]
+    pub fn drain_to(&mut self, floor: f64, period: f64, dt: f64) {
+        if !(period > 0.0) {
+            return;
+        }
+        let floor_used = (1.0 - floor.clamp(0.0, 1.0)) * self.capacity_mah;
+        if self.used_mah < floor_used {
+            let step = floor_used * dt / period;
+            self.used_mah = (self.used_mah + step).min(floor_used);
+        }
+    }
 }
 
 #[cfg(test)]

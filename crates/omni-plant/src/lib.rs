@@ -154,6 +154,9 @@ pub struct Plant<const N: usize = 8> {
     /// NED, m/s; zero in other steps): the accelerometer senses the impact.
     impact: Vector3<f64>,
     failed: [bool; N],
+    /// The share of their rated top speed the drives reach on the supply
+    /// (`omni_model::esc::speed_fraction`), 0..1.
+    supply: f64,
     external: ExternalWrench,
     /// The rotors' aerodynamics, laid out for all of them at once.
     aero: Aero<N>,
@@ -308,6 +311,7 @@ impl<const N: usize> Plant<N> {
             on_ground,
             impact: Vector3::zeros(),
             failed: [false; N],
+            supply: 1.0,
             external: ExternalWrench::default(),
             aero,
         })
@@ -354,6 +358,16 @@ impl<const N: usize> Plant<N> {
         if let Some(f) = self.failed.get_mut(index) {
             *f = failed;
         }
+    }
+
+    /// Sets the share (0..1) of their rated top speed the drives reach on
+    /// the battery's voltage now.
+    pub fn set_supply(&mut self, fraction: f64) {
+        self.supply = if fraction.is_finite() {
+            fraction.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
     }
 
     /// The motor drives (which are reversing, which sense each turns).
@@ -417,12 +431,13 @@ impl<const N: usize> Plant<N> {
     }
 
     /// Advances one step `dt` with the rotor speed commands (rad/s, signed;
-    /// clipped to each rotor's limits, non-finite commands taken as 0),
+    /// clipped to each rotor's limits, the top speed times the supply's
+    /// share [`Plant::set_supply`], non-finite commands taken as 0),
     /// which the drives turn into the speeds the motors follow.
     pub fn step(&mut self, speed_commands: &RotorVector<N>) {
         let rotors = self.vehicle.rotors();
         let cmd = RotorVector::<N>::from_fn(|i, _| {
-            let max = rotors[i].propeller.max_speed();
+            let max = rotors[i].propeller.max_speed() * self.supply;
             let min = if rotors[i].reversible { -max } else { 0.0 };
             let c = speed_commands[i];
             if self.failed[i] || !c.is_finite() {

@@ -6,7 +6,7 @@
 //! into the fixes (off, stuck, wrong), as PX4 SITL injects them.
 
 use nalgebra::{UnitQuaternion, Vector3};
-pub use omni_model::sensing::{Fault, Fix, Imu, PositionFix, Reading};
+pub use omni_model::sensing::{BatteryReading, Fault, Fix, Imu, PositionFix, Reading};
 
 use crate::Plant;
 
@@ -187,6 +187,7 @@ impl Sensors {
             attitude: attitude.and_then(|q| self.faulty_attitude(q)),
             position: position.and_then(|p| self.faulty_position(p)),
             rotor_speeds: s.rotor_speeds,
+            battery: BatteryReading::default(),
         }
     }
 

@@ -5,13 +5,16 @@
 //! battery, and the flight controller that sees it only through the
 //! sensors. [`Tick::step`] advances it by one plant step: sample the
 //! sensors, step the controller, step the plant on the controller's rotor
-//! commands (or on open-loop ones), drain the battery. Pure and
+//! commands (or on open-loop ones), drain the battery (and by PX4 SITL's
+//! SIM_BAT_DRAIN while armed), whose voltage caps the drives' top speed.
+//! Pure and
 //! deterministic: the same commands before the same steps give the same
 //! trajectory, bit for bit.
 
-use omni_control::params::Params;
+use omni_control::params::{Params, SIM_BAT_DRAIN, SIM_BAT_MIN_PCT};
 use omni_control::{Command, Event, FlightController, Output};
-use omni_model::sensing::Reading;
+use omni_model::esc::speed_fraction;
+use omni_model::sensing::{BatteryReading, Reading};
 use omni_model::{RotorVector, Vehicle};
 use omni_plant::battery::Battery;
 use omni_plant::sensors::{SensorConfig, Sensors};
@@ -76,10 +79,22 @@ impl<const N: usize> Tick<N> {
     #[inline]
     pub fn step(&mut self, open_loop: Option<&RotorVector<N>>) -> &Output<N> {
         self.sensors.sample_into(&self.plant, &mut self.reading);
+        self.reading.battery = BatteryReading {
+            voltage: self.battery.voltage(),
+            remaining: self.battery.remaining(),
+        };
         let out = self.fc.step(&self.reading);
         self.plant.step(open_loop.unwrap_or(&out.speeds));
-        let power = self.plant.shaft_power();
-        self.battery.drain(power, self.plant.config().dt);
+        let (power, dt) = (self.plant.shaft_power(), self.plant.config().dt);
+        self.battery.drain(power, dt);
+        if self.fc.armed() {
+            let p = self.fc.params();
+            let (drain, floor) = (p.get(SIM_BAT_DRAIN), p.get(SIM_BAT_MIN_PCT) / 100.0);
+            self.battery.drain_to(floor, drain, dt);
+        }
+        let cells = omni_plant::battery::CELLS;
+        self.plant
+            .set_supply(speed_fraction(self.battery.voltage(), cells));
         self.fc.output()
     }
 
@@ -136,6 +151,11 @@ impl<const N: usize> Tick<N> {
     /// The battery.
     pub fn battery(&self) -> &Battery {
         &self.battery
+    }
+
+    /// The battery, to start a run with a pack part used.
+    pub fn battery_mut(&mut self) -> &mut Battery {
+        &mut self.battery
     }
 
     /// Simulation time, s.

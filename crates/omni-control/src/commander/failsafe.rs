@@ -4,6 +4,7 @@
 
 use nalgebra::Vector3;
 
+use crate::commander::BatteryLimits;
 use crate::geofence::{Fence, FenceLimits};
 use crate::topics::{Log, Mode};
 
@@ -92,6 +93,8 @@ pub struct FailsafeLimits {
     pub sticks_timeout: f64,
     /// NAV_RCL_ACT.
     pub sticks_action: FailsafeAction,
+    /// BAT_*_THR and COM_LOW_BAT_ACT.
+    pub battery: BatteryLimits,
 }
 
 /// Failsafe state.
@@ -287,6 +290,10 @@ mod tests {
             fix_timeout: 1.0,
             sticks_timeout: 0.5,
             sticks_action: FailsafeAction::Return,
+            battery: BatteryLimits {
+                thresholds: [0.15, 0.07, 0.05],
+                action: 0,
+            },
         }
     }
 

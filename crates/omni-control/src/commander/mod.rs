@@ -3,6 +3,7 @@
 //! so that the navigator can move it while it reads the commander). It
 //! decides *which* mode flies; the navigator decides *where* that mode goes.
 
+pub mod battery;
 pub mod failsafe;
 pub mod land_detector;
 
@@ -15,6 +16,7 @@ use crate::params::limits::ARM_MAX_RATE;
 use crate::setpoint::Setpoint;
 use crate::topics::Mode;
 
+pub use battery::{BatteryLimits, BatteryWatch};
 pub use failsafe::{FailsafeAction, Failsafes};
 pub use land_detector::LandDetector;
 
@@ -40,6 +42,8 @@ pub struct Commander {
     pub fence: Fence,
     /// The rally points, NED, m (MISSION_TYPE_RALLY).
     pub rally: Vec<Vector3<f64>>,
+    /// The battery's level reached so far.
+    pub battery: BatteryWatch,
 }
 
 impl Default for Commander {
@@ -55,6 +59,7 @@ impl Default for Commander {
             failsafes: Failsafes::default(),
             fence: Fence::default(),
             rally: Vec::new(),
+            battery: BatteryWatch::default(),
         }
     }
 }

@@ -115,11 +115,23 @@ parameters! {
     BAT1_V_CHARGED: f64 = 4.2, [4.2, 4.2], "V", "cell voltage of the simulated battery, full";
     BAT1_V_EMPTY: f64 = 3.5, [3.5, 3.5], "V", "cell voltage of the simulated battery, empty";
     BAT1_CAPACITY: f64 = 5000.0, [5000.0, 5000.0], "mAh", "capacity of the simulated battery";
+    BAT_LOW_THR: f64 = 0.15, [0.12, 0.5], "", "battery remaining below which it is low (a warning), as PX4";
+    BAT_CRIT_THR: f64 = 0.07, [0.05, 0.5], "", "battery remaining below which it is critical (COM_LOW_BAT_ACT), as PX4";
+    BAT_EMERGEN_THR: f64 = 0.05, [0.03, 0.5], "", "battery remaining below which it is an emergency (COM_LOW_BAT_ACT), as PX4";
+    COM_LOW_BAT_ACT: i32 = 0, [0, 3], "", "on a low battery: 0 warn, 1 return at critical (PX4's older return), 2 land at critical, 3 return at critical and land at emergency (PX4's)";
+    SIM_BAT_DRAIN: f64 = 0.0, [0.0, 100000.0], "s", "PX4 SITL's battery drain: while armed, the charge also drains from full to SIM_BAT_MIN_PCT in this time (0: only what the rotors draw)";
+    SIM_BAT_MIN_PCT: f64 = 50.0, [0.0, 100.0], "%", "PX4 SITL's floor of the drain of SIM_BAT_DRAIN, percent remaining";
 }
 
 /// Fixed thresholds of the commander and navigator: not tuned per vehicle,
 /// so constants, but named and kept here beside the parameters.
 pub mod limits {
+    /// The allocation takes the supply's top speed when it moved by this
+    /// share of the rating (0..1) ...
+    pub const SUPPLY_STEP: f64 = 0.005;
+    /// ... at most once in this long, s (a sagging voltage under a changing
+    /// load would otherwise rebuild the QP every tick).
+    pub const SUPPLY_EVERY: f64 = 0.5;
     /// Takeoff is complete within this of the target altitude, m ...
     pub const TAKEOFF_ALT_TOL: f64 = 0.05;
     /// ... and below this speed, m/s.

@@ -2,6 +2,8 @@
 
 use mavlink::common::*;
 
+use omni_control::commander::battery::Level;
+
 use crate::snapshot::Snapshot;
 
 /// BATTERY_STATUS from a snapshot.
@@ -19,6 +21,12 @@ pub fn build<const N: usize>(s: &Snapshot<N>) -> MavMessage {
         battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
         mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
         battery_remaining: (v.remaining * 100.0).round() as i8,
+        charge_state: match s.battery_level {
+            Level::Fine => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
+            Level::Low => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_LOW,
+            Level::Critical => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_CRITICAL,
+            Level::Emergency => MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_EMERGENCY,
+        },
         ..Default::default()
     })
 }
@@ -41,5 +49,17 @@ mod tests {
             (1250, 46, 99)
         );
         assert_eq!((m.voltages[0], m.voltages[1]), (16000, u16::MAX));
+        assert_eq!(
+            m.charge_state,
+            MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK
+        );
+        s.battery_level = Level::Critical;
+        let MavMessage::BATTERY_STATUS(m) = build(&s) else {
+            panic!()
+        };
+        assert_eq!(
+            m.charge_state,
+            MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_CRITICAL
+        );
     }
 }
