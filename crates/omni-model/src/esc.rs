@@ -25,7 +25,11 @@ pub const CELL_NOMINAL: f64 = 3.6;
 /// rating and a sagging one less.
 #[inline]
 pub fn speed_fraction(voltage: f64, cells: u32) -> f64 {
-    let f = voltage / (f64::from(cells) * CELL_NOMINAL);
+    let rated = f64::from(cells) * CELL_NOMINAL;
+    if voltage >= rated {
+        return 1.0; // the common case, without a division (every tick)
+    }
+    let f = voltage / rated;
     if f.is_finite() {
         f.clamp(0.0, 1.0)
     } else {

@@ -46,8 +46,14 @@ impl Battery {
     /// Terminal voltage, V.
     #[inline]
     pub fn voltage(&self) -> f64 {
-        f64::from(CELLS) * (CELL_EMPTY + (CELL_FULL - CELL_EMPTY) * self.remaining())
-            - 0.01 * self.current
+        self.voltage_at(self.remaining())
+    }
+
+    /// Terminal voltage with `remaining` (0..1, this pack's
+    /// [`Battery::remaining`]) left, V.
+    #[inline]
+    pub fn voltage_at(&self, remaining: f64) -> f64 {
+        f64::from(CELLS) * (CELL_EMPTY + (CELL_FULL - CELL_EMPTY) * remaining) - 0.01 * self.current
     }
 
     /// Draws shaft power `power` (W) for `dt` s.

@@ -26,6 +26,8 @@ pub struct Tick<const N: usize = 8> {
     sensors: Sensors,
     fc: FlightController<N>,
     battery: Battery,
+    /// The battery as its power module measured it after the last step.
+    measured: BatteryReading,
     reading: Reading<N>,
 }
 
@@ -69,6 +71,7 @@ impl<const N: usize> Tick<N> {
             sensors,
             fc,
             battery: Battery::default(),
+            measured: BatteryReading::default(),
             reading,
         })
     }
@@ -79,10 +82,7 @@ impl<const N: usize> Tick<N> {
     #[inline]
     pub fn step(&mut self, open_loop: Option<&RotorVector<N>>) -> &Output<N> {
         self.sensors.sample_into(&self.plant, &mut self.reading);
-        self.reading.battery = BatteryReading {
-            voltage: self.battery.voltage(),
-            remaining: self.battery.remaining(),
-        };
+        self.reading.battery = self.measured;
         let out = self.fc.step(&self.reading);
         self.plant.step(open_loop.unwrap_or(&out.speeds));
         let (power, dt) = (self.plant.shaft_power(), self.plant.config().dt);
@@ -92,9 +92,11 @@ impl<const N: usize> Tick<N> {
             let (drain, floor) = (p.get(SIM_BAT_DRAIN), p.get(SIM_BAT_MIN_PCT) / 100.0);
             self.battery.drain_to(floor, drain, dt);
         }
+        let remaining = self.battery.remaining();
+        let voltage = self.battery.voltage_at(remaining);
+        self.measured = BatteryReading { voltage, remaining };
         let cells = omni_plant::battery::CELLS;
-        self.plant
-            .set_supply(speed_fraction(self.battery.voltage(), cells));
+        self.plant.set_supply(speed_fraction(voltage, cells));
         self.fc.output()
     }
 
