@@ -140,7 +140,11 @@ def test_arming_outside_the_fence_is_refused_unless_gf_action_is_none(sitl, poly
 
 def fly_out(sitl, home, bearing, distance=30.0):
     """Streams an offboard setpoint `distance` m out along `bearing` at
-    ALT; returns the sender (to go on streaming) and the log mark."""
+    ALT; returns the sender (to go on streaming) and the log mark. The
+    stream is paced in wall time: COM_OF_LOSS_T 2 s keeps a loaded host's
+    pause (0.1 s of wall time is 0.5 s of flight at --speed 5) from being
+    taken for an offboard loss, which these tests are not about."""
+    param(sitl, "COM_OF_LOSS_T", 2.0)
     b = math.radians(bearing)
     target = (home[0] + distance * math.cos(b), home[1] + distance * math.sin(b), home[2] - ALT)
     send = lambda t: setpoint(sitl, *target)  # noqa: E731

@@ -204,6 +204,14 @@ impl<const N: usize> FlightController<N> {
         &self.last
     }
 
+    /// The hover margin over the allocation's box now (kept if it cannot
+    /// be found).
+    fn refresh_hover(&mut self) {
+        if let Ok(h) = hover(&self.vehicle, &self.alloc) {
+            self.hover = h;
+        }
+    }
+
     /// The battery's voltage caps the drives' top speed: the allocation
     /// takes the new cap when it moved by SUPPLY_STEP (at most every
     /// SUPPLY_EVERY s; its QP is built again), the hover margin with it.
@@ -215,9 +223,7 @@ impl<const N: usize> FlightController<N> {
         if moved && self.t - self.supply_at >= limits::SUPPLY_EVERY {
             self.supply_at = self.t;
             self.alloc.set_supply(f);
-            if let Ok(h) = hover(&self.vehicle, &self.alloc) {
-                self.hover = h;
-            }
+            self.refresh_hover();
         }
     }
 
@@ -241,9 +247,7 @@ impl<const N: usize> FlightController<N> {
     pub(crate) fn allocation_changed(&mut self) {
         let failed = *self.failures.failed();
         self.alloc.set_failed(failed);
-        if let Ok(h) = hover(&self.vehicle, &self.alloc) {
-            self.hover = h;
-        }
+        self.refresh_hover();
         let (v, s) = (&self.vehicle, &self.gains.failover);
         let degraded = self.failover.failed(v, &failed, s, &mut self.log);
         self.failure_action = None;
