@@ -4,7 +4,6 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_alloc::analysis::{hover, Hover};
 use omni_alloc::{Allocator, Method};
-use omni_model::esc::speed_fraction;
 use omni_model::sensing::{BatteryReading, Reading};
 use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY};
 
@@ -18,7 +17,7 @@ use crate::gains::Gains;
 use crate::geofence::Fence;
 use crate::mission::MissionPlan;
 use crate::navigator::{Done, NavContext, Navigator, Orbit};
-use crate::params::{self, limits, Params};
+use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
 use crate::reference::{AttitudeRef, PositionRef};
 use crate::setpoint::{Rotation, Translation};
@@ -58,7 +57,7 @@ pub struct FlightController<const N: usize = 8> {
     /// The battery as last measured.
     pub(crate) battery: BatteryReading,
     /// When the allocation last took the supply's top speed, s.
-    supply_at: f64,
+    pub(crate) supply_at: f64,
     /// DO_CHANGE_SPEED outside a mission: the position reference's speed
     /// limit instead of REF_VEL_MAX, m/s.
     pub(crate) speed_override: Option<f64>,
@@ -68,7 +67,7 @@ pub struct FlightController<const N: usize = 8> {
     pub(crate) pos_ref: PositionRef,
     pub(crate) att_ref: AttitudeRef,
     pose: PoseController,
-    alloc: Allocator<N>,
+    pub(crate) alloc: Allocator<N>,
     pub(crate) hover: Hover<N>,
     last: Output<N>,
     /// Rotor speeds the ESCs report, rad/s (the last reading).
@@ -202,29 +201,6 @@ impl<const N: usize> FlightController<N> {
         self.pose.reset();
         self.last = Output::idle();
         &self.last
-    }
-
-    /// The hover margin over the allocation's box now (kept if it cannot
-    /// be found).
-    fn refresh_hover(&mut self) {
-        if let Ok(h) = hover(&self.vehicle, &self.alloc) {
-            self.hover = h;
-        }
-    }
-
-    /// The battery's voltage caps the drives' top speed: the allocation
-    /// takes the new cap when it moved by SUPPLY_STEP (at most every
-    /// SUPPLY_EVERY s; its QP is built again), the hover margin with it.
-    fn follow_supply(&mut self, b: BatteryReading) {
-        self.battery = b;
-        let cells = self.params.get(params::BAT1_N_CELLS) as u32;
-        let f = speed_fraction(b.voltage, cells);
-        let moved = (f - self.alloc.supply()).abs() >= limits::SUPPLY_STEP;
-        if moved && self.t - self.supply_at >= limits::SUPPLY_EVERY {
-            self.supply_at = self.t;
-            self.alloc.set_supply(f);
-            self.refresh_hover();
-        }
     }
 
     fn detect_failures(&mut self, r: &Reading<N>) {

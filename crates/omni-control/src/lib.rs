@@ -26,6 +26,7 @@ pub mod params;
 pub mod pose;
 pub mod reference;
 pub mod setpoint;
+mod supply;
 pub mod topics;
 
 pub use controller::FlightController;
