@@ -5,6 +5,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod failure_sweep;
+pub mod flight_log;
 pub mod harness;
 pub mod plot;
 pub mod report;

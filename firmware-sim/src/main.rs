@@ -34,6 +34,9 @@ enum Command {
         /// Output CSV: t,px,py,pz,roll,pitch,yaw,u,v,w,p,q,r,f1..f8,n1..n8.
         #[arg(long)]
         out: PathBuf,
+        /// Also write the flight as a ULog file with PX4's topics (PX4 v1.15 definitions).
+        #[arg(long, value_name = "FILE")]
+        ulog: Option<PathBuf>,
     },
     /// Allocate one body wrench (FRD, N and N m) to rotor thrusts and speeds.
     Alloc {
@@ -147,6 +150,10 @@ struct RunArgs {
     /// Feed datagrams recorded with --record at their ticks.
     #[arg(long)]
     replay: Option<PathBuf>,
+    /// Write the flight as a ULog file with PX4's topics (PX4 v1.15
+    /// definitions); the log protocol serves every .ulg file in its folder.
+    #[arg(long, value_name = "FILE")]
+    ulog: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -208,9 +215,14 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Sim { scenario, out } => {
+        Command::Sim {
+            scenario,
+            out,
+            ulog,
+        } => {
             let n = scenario::rotor_count(&scenario)?;
-            with_rotor_count!(n, N => sim::<N>(&scenario, &out), Err(unsupported(&scenario, n)))
+            let ulog = ulog.as_deref();
+            with_rotor_count!(n, N => sim::<N>(&scenario, &out, ulog), Err(unsupported(&scenario, n)))
         }
         Command::Run(args) => run_sitl(args),
         Command::Alloc {
@@ -323,6 +335,7 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
         out: a.out,
         record: a.record,
         replay: a.replay,
+        ulog: a.ulog,
     })
 }
 
@@ -370,9 +383,16 @@ fn alloc<const N: usize>(
     Ok(())
 }
 
-fn sim<const N: usize>(path: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {
+fn sim<const N: usize>(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    ulog: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
     let scenario = Scenario::<N>::from_file(path)?;
     let mut w = firmware_sim::run::recorder::Output::create(out)?;
+    let mut log = ulog
+        .map(|p| firmware_sim::flight_log::FlightLog::create(p, scenario.plant.dt))
+        .transpose()?;
     w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
     let mut stage_ends = Vec::new();
     let mut end = 0;
@@ -396,8 +416,12 @@ fn sim<const N: usize>(path: &std::path::Path, out: &std::path::Path) -> anyhow:
             }
         },
         stop.clone(),
+        log.as_mut(),
     );
+    // Both outputs flushed and checked before either error is reported.
+    let logged = log.as_mut().map_or(Ok(()), |l| l.finish());
     w.finish()?;
+    logged?;
     if let Some(t) = outcome.diverged {
         anyhow::bail!("the simulation diverged at t = {t:.3} s (state not finite)");
     }

@@ -25,6 +25,7 @@ use omni_control::Event as FcEvent;
 use omni_link::{Gateway, Request, Vitals};
 use omni_sim::Tick;
 
+use crate::flight_log::{FlightLog, Logged};
 use crate::scenario::{self, Row, Scenario, Shell};
 use links::{Links, RoundRobin};
 use pacer::Pacer;
@@ -55,6 +56,8 @@ pub struct RunConfig<const N: usize = 8> {
     pub record: Option<PathBuf>,
     /// Replays recorded datagrams at their ticks.
     pub replay: Option<PathBuf>,
+    /// The flight as a ULog file (PX4's topics).
+    pub ulog: Option<PathBuf>,
 }
 
 fn unix_us() -> u64 {
@@ -340,9 +343,26 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     } else {
         None
     };
-    let tick = scenario::fly(&scenario, sink, &mut net);
+    let mut log = cfg
+        .ulog
+        .as_deref()
+        .map(|p| FlightLog::create(p, dt))
+        .transpose()?;
+    let tick = match log.as_mut() {
+        Some(log) => {
+            let mut logged = Logged {
+                shell: &mut net,
+                log,
+            };
+            scenario::fly(&scenario, sink, &mut logged)
+        }
+        None => scenario::fly(&scenario, sink, &mut net),
+    };
     // Every output flushed and checked, whatever ended the run.
     let mut written = out.as_mut().map_or(Ok(()), |w| w.finish());
+    if let Some(log) = log.as_mut() {
+        written = written.and(log.finish());
+    }
     for w in net.logs() {
         written = written.and(w.finish());
     }

@@ -159,22 +159,33 @@ fn give<const N: usize>(
 
 /// Flies a scenario headless: [`fly`] with the [`Headless`] shell.
 pub fn run<const N: usize>(scenario: &Scenario<N>, sink: impl FnMut(&Row<N>)) -> Outcome<N> {
-    run_until(scenario, sink, Default::default())
+    run_until(scenario, sink, Default::default(), None)
 }
 
 /// [`run`], ended early when `stop` is set (by the sink, say on a write
-/// error) or by SIGINT/SIGTERM.
+/// error), by SIGINT/SIGTERM or by a failed write of the flight log, if
+/// one is kept.
 pub fn run_until<const N: usize>(
     scenario: &Scenario<N>,
     sink: impl FnMut(&Row<N>),
     stop: std::rc::Rc<std::cell::Cell<bool>>,
+    log: Option<&mut crate::flight_log::FlightLog>,
 ) -> Outcome<N> {
     let mut shell = Headless {
         stop,
         ..Headless::default()
     };
     let mut sink = sink;
-    let tick = fly(scenario, Some(&mut sink), &mut shell);
+    let tick = match log {
+        Some(log) => {
+            let mut logged = crate::flight_log::Logged {
+                shell: &mut shell,
+                log,
+            };
+            fly(scenario, Some(&mut sink), &mut logged)
+        }
+        None => fly(scenario, Some(&mut sink), &mut shell),
+    };
     Outcome {
         tick,
         events: shell.events,

@@ -27,7 +27,7 @@ use mavlink::MessageData;
 
 use crate::snapshot::Snapshot;
 
-pub use heartbeat::heartbeat;
+pub use heartbeat::{heartbeat, mav_type};
 
 /// Messages streamed by default, with their rates (Hz).
 const DEFAULT_STREAMS: &[(u32, f64)] = &[
