@@ -16,15 +16,17 @@ HERE = Path(__file__).resolve().parent
 REST = 0.25  # height of the resting vehicle's centre, m
 
 
-def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD", server=False, lists=False):
+def run_example(binary, name, timeout=150, runs_for_ever=False, mode="OFFBOARD", server=False, lists=False,
+                extra=()):
     """Runs an example; `runs_for_ever`: it loops until killed (goto.py),
     so the runner's timeout ends it; `server`: a mavsdk_server is started
     for it (netns_run.py --server); `lists`: the vehicle's mission, fence
-    and rally lists are downloaded after it (netns_run.py --lists)."""
+    and rally lists are downloaded after it (netns_run.py --lists);
+    `extra`: more netns_run.py options."""
     proc = subprocess.run(
         ["unshare", "-n", sys.executable, str(HERE / "clients/netns_run.py"), "--sitl", str(binary),
          "--example", str(HERE / "clients/mavsdk" / name), "--timeout", str(timeout)]
-        + (["--server"] if server else []) + (["--lists"] if lists else []),
+        + (["--server"] if server else []) + (["--lists"] if lists else []) + list(map(str, extra)),
         capture_output=True, text=True, timeout=timeout + 60)
     assert proc.returncode == 0, proc.stderr[-2000:]
     seen = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -120,6 +122,40 @@ def test_mavsdk_ftp_list_dir_lists_the_root(binary):
     seen = run_example(binary, "ftp_list_dir.py", timeout=30, mode="POSCTL", server=True)
     assert "directory list ListDirectoryData: [entries: [" in seen["output"]
     assert seen["output"].count("FilesystemEntry object") == 2, seen["output"]
+
+
+def test_mavsdk_logfile_download_lists_and_downloads_every_log_and_pyulog_reads_them(binary, tmp_path):
+    """logfile_download.py: lists the logs (an earlier run's ULog, and this
+    run's, growing as it flies) and downloads each into its folder; pyulog
+    reads both, and each download is its file's bytes (this run's: the
+    part written when it was listed)."""
+    from pyulog import ULog
+
+    logs, downloads = tmp_path / "logs", tmp_path / "downloads"
+    logs.mkdir()
+    downloads.mkdir()
+    earlier = logs / "earlier.ulg"
+    proc = subprocess.run([str(binary), "sim", str(HERE.parent / "scenarios" / "takeoff-land.toml"),
+                           "--out", str(tmp_path / "earlier.csv"), "--ulog", str(earlier)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    current = logs / "current.ulg"
+    seen = run_example(binary, "logfile_download.py", timeout=60, mode="POSCTL",
+                       extra=["--ulog", current, "--cwd", downloads])
+    got = sorted(downloads.glob("log-*.ulog"), key=lambda p: p.stat().st_size, reverse=True)
+    assert len(got) == 2, (list(downloads.iterdir()), seen["output"])
+    # (MAVSDK-Python ends the progress stream at success without its last
+    # figure, so "100 %" is printed only when the one before rounds to it.)
+    assert got[0].read_bytes() == earlier.read_bytes(), "the earlier run's whole file"
+    part = got[1].read_bytes()
+    assert len(part) > 10_000 and current.read_bytes()[:len(part)] == part, len(part)
+    for path, topics in ((got[0], 16), (got[1], 16)):
+        log = ULog(str(path))
+        assert len({d.name for d in log.data_list}) == topics, path
+        assert log.initial_parameters["OFF_F_MAX"] == 50.0
+    landed = ULog(str(got[0]))
+    status = next(d for d in landed.data_list if d.name == "vehicle_status").data
+    assert 18 in status["nav_state"], "the earlier run's landing (AUTO.LAND)"
 
 
 def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):

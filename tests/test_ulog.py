@@ -313,3 +313,73 @@ def test_a_killed_run_leaves_a_readable_log_and_a_stopped_one_a_whole_one(tmp_pa
         if sig == signal.SIGTERM:
             assert proc.returncode == 0 and whole, "a stopped run ends its last message"
         assert counts_before(msgs, len(data))["vehicle_attitude"] == len(ts)
+
+
+def log_data(link, seconds=1.0):
+    """Every LOG_DATA that comes within `seconds` wall s."""
+    got, end = [], time.time() + seconds
+    while time.time() < end:
+        m = link.absent("LOG_DATA", max(end - time.time(), 0.01))
+        if m is not None:
+            got.append(m)
+    return got
+
+
+def test_the_log_protocol_serves_the_folders_ulog_files_and_answers_bad_requests(start_sitl, run_script, tmp_path):
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    earlier = logs / "a-earlier.ulg"
+    proc = omnigcs.sitl.run("sim", omnigcs.sitl.REPO / "scenarios" / "takeoff-land.toml",
+                            "--out", tmp_path / "e.csv", "--ulog", earlier)
+    assert proc.returncode == 0, proc.stderr
+    (logs / "notes.txt").write_text("not a log")
+    sitl = start_sitl("--ulog", logs / "b-now.ulg")
+    v = sitl.connect(timeout=5.0, verbose=False)
+    v.pump(sim=1.0)
+    found = omnigcs.logs.entries(v)
+    assert [e.id for e in found] == [0, 1], found
+    assert found[0].size == earlier.stat().st_size and found[1].size > 0
+    assert abs(found[0].time_utc - earlier.stat().st_mtime) < 2
+    whole = omnigcs.logs.download(v, found[0])
+    assert whole == earlier.read_bytes()
+    # This run's log, as far as it was written when listed, reads in pyulog.
+    now = omnigcs.logs.download(v, found[1])
+    (tmp_path / "now.ulg").write_bytes(now)
+    assert TOPICS <= {d.name for d in ULog(str(tmp_path / "now.ulg")).data_list}
+    # A part: 200 bytes from byte 1000 come as 90, 90 and 20.
+    v.m.mav.log_request_data_send(1, 1, 0, 1000, 200)
+    part = log_data(v)
+    assert [(m.ofs, m.count) for m in part] == [(1000, 90), (1090, 90), (1180, 20)], part
+    assert b"".join(bytes(m.data[:m.count]) for m in part) == earlier.read_bytes()[1000:1200]
+    # No such log, or past its end: one empty LOG_DATA at once.
+    for log_id, ofs in ((7, 0), (0, found[0].size), (0, 2**32 - 1)):
+        v.m.mav.log_request_data_send(1, 1, log_id, ofs, 90)
+        got = log_data(v, 0.5)
+        assert [(m.id, m.ofs, m.count) for m in got] == [(log_id, ofs, 0)], (log_id, ofs, got)
+    # LOG_REQUEST_END stops a download under way.
+    v.m.mav.log_request_data_send(1, 1, 0, 0, 0xFFFFFFFF)
+    v.recv("LOG_DATA")
+    v.m.mav.log_request_end_send(1, 1)
+    time.sleep(0.2)
+    v.poll()
+    assert v.absent("LOG_DATA", 0.5) is None, "the download went on after LOG_REQUEST_END"
+    # Erase is refused: the files stay.
+    after = len(v.texts)
+    v.m.mav.log_erase_send(1, 1)
+    assert "log erase refused" in v.wait_text("log erase", after)
+    assert earlier.exists() and (logs / "b-now.ulg").exists()
+    # The script lists and downloads as a user runs it.
+    out = run_script("logs.py", "--connect", sitl.url(), "--speed", "5", "list")
+    assert out.returncode == 0 and "2 logs" in out.stdout, out.stderr
+    out = run_script("logs.py", "--connect", sitl.url(), "--speed", "5", "download", "0", "--dir", tmp_path / "d")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "d" / "log-0.ulg").read_bytes() == earlier.read_bytes()
+    out = run_script("logs.py", "--connect", sitl.url(), "--speed", "5", "download", "9")
+    assert out.returncode != 0 and "no log '9'" in out.stderr, out.stderr
+
+
+def test_without_ulog_there_are_no_logs(sitl):
+    assert omnigcs.logs.entries(sitl) == []
+    sitl.m.mav.log_request_data_send(1, 1, 0, 0, 90)
+    got = log_data(sitl, 0.5)
+    assert [(m.id, m.ofs, m.count) for m in got] == [(0, 0, 0)], got

@@ -10,12 +10,12 @@ it arrives (newest of each type, STATUSTEXTs, the position track, the
 vehicle clock, optionally a log of all), recv and pump with timeouts, paced
 setpoint streams in vehicle time, command_long -> (MAV_RESULT, STATUSTEXTs),
 set_mode by PX4 name, arm/disarm, parameters), `mission` (items, QGC
-plans, upload/download/clear), `sitl` (find and start omni-sitl), `units`
+plans, upload/download/clear), `logs` (the log protocol: list, download), `sitl` (find and start omni-sitl), `units`
 (angles, NED <-> lat/lon around HOME_LAT/HOME_LON, quaternions). Failures
 raise GcsError (waits: its subclass Timeout) with a clear message.
 """
 
-from . import mission, sitl, units
+from . import logs, mission, sitl, units
 from .link import (INT_PARAM_TYPES, MAV, PX4_MODES, EscStatus, GcsError, Link, Timeout, connect, enum_name,
                    esc_status, mavutil, mode_of)
 from .units import deg, euler_from_quat, latlon_to_ned, ned_to_latlon, ned_to_up, quat_from_euler, rad

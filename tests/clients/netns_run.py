@@ -5,9 +5,12 @@ Prints one JSON object: the example's exit status and output, and what the
 vehicle did (track, attitude, modes, texts), in vehicle time.
 
     unshare -n python netns_run.py --sitl BIN --example FILE [--timeout S] [--server] [--lists]
+        [--ulog FILE] [--cwd DIR]
 
 The example runs in its own folder (mission_import.py opens its plan by a
-relative name). --lists: after it, the vehicle's mission, fence and rally
+relative name), or in --cwd (logfile_download.py writes what it downloads
+there). --ulog: the SITL writes the flight there (its folder's .ulg files
+are the logs the log protocol serves). --lists: after it, the vehicle's mission, fence and rally
 lists are downloaded over the GCS link and reported (their items' commands).
 
 --server: start MAVSDK's own mavsdk_server first (gRPC port 50051, MAVLink
@@ -36,9 +39,13 @@ def main():
     ap.add_argument("--timeout", type=float, default=150.0, help="wall-time limit of the example, s")
     ap.add_argument("--server", action="store_true", help="start mavsdk_server on 50051 for the example")
     ap.add_argument("--lists", action="store_true", help="download the mission, fence and rally lists after it")
+    ap.add_argument("--ulog", help="the SITL writes this ULog file (--ulog)")
+    ap.add_argument("--cwd", help="run the example here (default: its own folder)")
     args = ap.parse_args()
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    sitl = subprocess.Popen([args.sitl, "run", "--speed", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    extra = ["--ulog", args.ulog] if args.ulog else []
+    sitl = subprocess.Popen([args.sitl, "run", "--speed", "1", *extra], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
     seen = {"track": [], "attitude": [], "modes": [], "texts": []}
     server = None
     if args.server:
@@ -71,7 +78,7 @@ def main():
             # MAVSDK-Python's examples import the classic API as `mavsdk`.
             env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent / "classic"))
             run = subprocess.run([sys.executable, args.example], capture_output=True, text=True,
-                                 timeout=args.timeout, env=env, cwd=Path(args.example).resolve().parent)
+                                 timeout=args.timeout, env=env, cwd=args.cwd or Path(args.example).resolve().parent)
             rc, out = run.returncode, run.stdout + run.stderr
         except subprocess.TimeoutExpired as e:
             out = e.stdout.decode(errors="replace") if isinstance(e.stdout, bytes) else e.stdout or ""

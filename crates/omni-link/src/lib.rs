@@ -73,6 +73,13 @@ pub enum Request {
         /// The sender (system, component), the ack's target.
         to: (u8, u8),
     },
+    /// A log-protocol request; the shell, which holds the logs, answers it.
+    Log {
+        /// Link to answer on.
+        link: usize,
+        /// What was asked.
+        request: logs::LogRequest,
+    },
 }
 
 /// What one datagram gave.
@@ -301,7 +308,12 @@ impl Gateway {
             | M::LOG_REQUEST_END(LOG_REQUEST_END_DATA {
                 target_system: s,
                 target_component: c,
-            }) if for_us(*s, *c) => logs::handle(msg).unwrap_or_default(),
+            }) if for_us(*s, *c) => {
+                if let Some(request) = logs::request(msg) {
+                    self.requests.push(Request::Log { link, request });
+                }
+                vec![]
+            }
             M::MANUAL_CONTROL(m) if for_our_system(m.target) => {
                 use omni_control::{Command, CommandResult as R};
                 let why = match manual::sticks(m).map(|s| fc.command(Command::Sticks(s))) {

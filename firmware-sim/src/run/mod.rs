@@ -9,6 +9,7 @@
 //! parameter file is the [`param_store`]'s.
 
 pub mod links;
+pub mod log_server;
 pub mod pacer;
 pub mod param_store;
 pub mod recorder;
@@ -89,6 +90,8 @@ struct Net {
     stop: Rc<Cell<bool>>,
     /// When the plant's state turned non-finite, s.
     diverged: Option<f64>,
+    /// The ULog files the log protocol serves.
+    logs: log_server::LogServer,
 }
 
 impl Net {
@@ -193,6 +196,11 @@ impl Net {
                         self.send(link, &m, from);
                     }
                 }
+                Request::Log { link, request } => {
+                    for m in self.logs.serve(link, request, from) {
+                        self.send(link, &m, from);
+                    }
+                }
             }
         }
     }
@@ -206,6 +214,10 @@ impl Net {
             let due = self.gw.periodic(k, tick.controller(), &v);
             for m in events.iter().chain(due.iter()) {
                 self.send(k, m, None);
+            }
+            let (data, to) = self.logs.due(k);
+            for m in &data {
+                self.send(k, m, to);
             }
         }
     }
@@ -329,6 +341,7 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         buf: vec![0u8; 65536],
         stop: stop.clone(),
         diverged: None,
+        logs: log_server::LogServer::new(cfg.ulog.as_deref(), cfg.links.len()),
     };
     let mut write_row = |row: &Row<N>| {
         if let Some(w) = out.as_mut() {
