@@ -197,3 +197,34 @@ def test_mavproxy_ftp_lists_and_gets_and_its_param_pck_is_refused(start_sitl, tm
         mp.expect("1\t1\tSYS_AUTOSTART\t22001\t6", 20)
     finally:
         mp.stop()
+
+
+def test_mavproxy_ftp_lists_the_logs_folder_and_gets_a_ulog(start_sitl, tmp_path):
+    """`run --ulog` makes its folder's .ulg files FTP's /logs/ (as PX4's
+    log folder): MAVProxy lists it and gets an earlier run's log, which is
+    that file byte for byte and reads in pyulog."""
+    from pyulog import ULog
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    earlier = logs / "earlier.ulg"
+    proc = omnigcs.sitl.run("sim", omnigcs.sitl.REPO / "scenarios" / "takeoff-hover.toml",
+                            "--out", tmp_path / "e.csv", "--ulog", earlier)
+    assert proc.returncode == 0, proc.stderr
+    sitl = start_sitl("--ulog", logs / "now.ulg", links=1)
+    mp = MavProxy(sitl.url(0), tmp_path, modules=None)
+    got = tmp_path / "got.ulg"
+    try:
+        mp.expect("online system 1", 20)
+        mp.type("ftp list /logs")
+        mp.expect(f"earlier.ulg\t{earlier.stat().st_size}", 20)
+        mp.expect("now.ulg", 20)
+        mp.type(f"ftp get logs/earlier.ulg {got}")
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (got.exists() and got.stat().st_size == earlier.stat().st_size):
+            time.sleep(0.2)
+        time.sleep(0.5)
+    finally:
+        mp.stop()
+    assert got.read_bytes() == earlier.read_bytes()
+    assert "vehicle_status" in {d.name for d in ULog(str(got)).data_list}

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! /                   the root
-//! /logs/              flight logs (empty: none are written on board yet)
+//! /logs/              flight logs: the shell's ULog files ([`LogFiles`]), if it keeps any
 //! /parameters.params  the parameters now, in QGroundControl's file format
 //! ```
 //!
@@ -88,21 +88,44 @@ impl Request {
     }
 }
 
+/// The flight logs a shell keeps, served read-only under /logs/.
+pub trait LogFiles {
+    /// Each log's file name and size in bytes, oldest first.
+    fn list(&self) -> Vec<(String, u32)>;
+    /// A log's bytes as they are now (None: no such log, or unreadable).
+    fn read(&self, name: &str) -> Option<Vec<u8>>;
+}
+
 /// What a path names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 enum Node {
     Root,
     Logs,
     Parameters,
+    /// A file in /logs/ (its name).
+    Log(String),
 }
 
-/// The node of a path ("/", "", "/logs/", "parameters.params", ...).
+/// The node of a path ("/", "", "/logs/", "parameters.params",
+/// "/logs/NAME", ...); a log's name is not checked here.
 fn node(path: &str) -> Option<Node> {
     match path.trim_matches('/') {
         "" | "." => Some(Node::Root),
         "logs" => Some(Node::Logs),
         PARAMETERS => Some(Node::Parameters),
-        _ => None,
+        other => match other.strip_prefix("logs/") {
+            Some(name) if !name.is_empty() && !name.contains('/') => Some(Node::Log(name.into())),
+            _ => None,
+        },
+    }
+}
+
+/// The bytes of a file node (None: not a file, or no such log).
+fn content(n: &Node, p: &Params, logs: Option<&dyn LogFiles>) -> Option<Vec<u8>> {
+    match n {
+        Node::Parameters => Some(parameters_file(p)),
+        Node::Log(name) => logs?.read(name),
+        Node::Root | Node::Logs => None,
     }
 }
 
@@ -126,13 +149,19 @@ pub fn parameters_file(p: &Params) -> Vec<u8> {
 }
 
 /// A directory's entries as FTP lists them ("F<name>\t<size>", "D<name>").
-fn entries(n: Node, p: &Params) -> Vec<String> {
+fn entries(n: &Node, p: &Params, logs: Option<&dyn LogFiles>) -> Vec<String> {
     match n {
         Node::Root => vec![
             "Dlogs".to_string(),
             format!("F{PARAMETERS}\t{}", parameters_file(p).len()),
         ],
-        Node::Logs | Node::Parameters => Vec::new(),
+        Node::Logs => logs
+            .map(|l| l.list())
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(name, size)| format!("F{name}\t{size}"))
+            .collect(),
+        Node::Parameters | Node::Log(_) => Vec::new(),
     }
 }
 
@@ -152,15 +181,16 @@ impl Ftp {
         m: &FILE_TRANSFER_PROTOCOL_DATA,
         to: (u8, u8),
         p: &Params,
+        logs: Option<&dyn LogFiles>,
     ) -> Vec<MavMessage> {
         let r = Request::parse(&m.payload);
         let reply = |body: Result<(u8, u32, Vec<u8>), Nak>| frame(&r, r.seq, to, body, false);
         match r.opcode {
-            op::LIST_DIRECTORY => vec![reply(list(&r, p))],
-            op::OPEN_FILE_RO => vec![reply(self.open(&r, p))],
+            op::LIST_DIRECTORY => vec![reply(list(&r, p, logs))],
+            op::OPEN_FILE_RO => vec![reply(self.open(&r, p, logs))],
             op::READ_FILE => vec![reply(self.read(&r, r.offset))],
             op::BURST_READ_FILE => self.burst(&r, to),
-            op::CALC_FILE_CRC32 => vec![reply(crc(&r, p))],
+            op::CALC_FILE_CRC32 => vec![reply(crc(&r, p, logs))],
             op::TERMINATE_SESSION => vec![reply(self.terminate(&r))],
             op::RESET_SESSIONS => {
                 self.sessions.clear();
@@ -171,11 +201,14 @@ impl Ftp {
         }
     }
 
-    fn open(&mut self, r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
-        let content = match node(&r.path()) {
-            Some(Node::Parameters) => parameters_file(p),
-            _ => return Err(Nak::FileNotFound),
-        };
+    fn open(
+        &mut self,
+        r: &Request,
+        p: &Params,
+        logs: Option<&dyn LogFiles>,
+    ) -> Result<(u8, u32, Vec<u8>), Nak> {
+        let n = node(&r.path()).ok_or(Nak::FileNotFound)?;
+        let content = content(&n, p, logs).ok_or(Nak::FileNotFound)?;
         let size = (content.len() as u32).to_le_bytes().to_vec();
         // The same number again opens afresh.
         self.sessions.retain(|(id, _)| *id != r.session);
@@ -246,13 +279,13 @@ impl Ftp {
 
 /// ListDirectory: the entries from index `offset` that fit in a payload,
 /// each NUL-terminated; EndOfFile past the last.
-fn list(r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
+fn list(r: &Request, p: &Params, logs: Option<&dyn LogFiles>) -> Result<(u8, u32, Vec<u8>), Nak> {
     let n = node(&r.path()).ok_or(Nak::FileNotFound)?;
-    if n == Node::Parameters {
+    if !matches!(n, Node::Root | Node::Logs) {
         return Err(Nak::FileNotFound);
     }
     let mut data = Vec::new();
-    for e in entries(n, p).iter().skip(r.offset as usize) {
+    for e in entries(&n, p, logs).iter().skip(r.offset as usize) {
         if data.len() + e.len() + 1 > DATA {
             break;
         }
@@ -266,13 +299,11 @@ fn list(r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
 }
 
 /// CalcFileCRC32: PX4's CRC-32 (as its parameter hash) of a whole file.
-fn crc(r: &Request, p: &Params) -> Result<(u8, u32, Vec<u8>), Nak> {
-    match node(&r.path()) {
-        Some(Node::Parameters) => {
-            let c = crc32_part(0, &parameters_file(p));
-            Ok((r.session, 0, c.to_le_bytes().to_vec()))
-        }
-        Some(_) => Err(Nak::InvalidDataSize),
+fn crc(r: &Request, p: &Params, logs: Option<&dyn LogFiles>) -> Result<(u8, u32, Vec<u8>), Nak> {
+    let n = node(&r.path()).ok_or(Nak::FileNotFound)?;
+    match content(&n, p, logs) {
+        Some(bytes) => Ok((r.session, 0, crc32_part(0, &bytes).to_le_bytes().to_vec())),
+        None if matches!(n, Node::Root | Node::Logs) => Err(Nak::InvalidDataSize),
         None => Err(Nak::FileNotFound),
     }
 }
@@ -358,14 +389,19 @@ mod tests {
     #[test]
     fn lists_the_root_and_nak_unknown_paths_and_opcodes_at_once() {
         let (mut ftp, p) = (Ftp::default(), Params::default());
-        let out = ftp.handle(&request(7, 0, op::LIST_DIRECTORY, 0, b"/"), GCS, &p);
+        let out = ftp.handle(&request(7, 0, op::LIST_DIRECTORY, 0, b"/"), GCS, &p, None);
         let (seq, _, opcode, req, _, _, data) = reply(&out[0]);
         assert_eq!((seq, opcode, req), (8, op::ACK, op::LIST_DIRECTORY));
         let size = parameters_file(&p).len();
         assert_eq!(data, format!("Dlogs\0F{PARAMETERS}\t{size}\0").into_bytes());
         // Past the last entry, and the empty logs folder: end of file.
         for (path, offset) in [(&b"/"[..], 2), (b"/logs", 0), (b"logs/", 0)] {
-            let out = ftp.handle(&request(1, 0, op::LIST_DIRECTORY, offset, path), GCS, &p);
+            let out = ftp.handle(
+                &request(1, 0, op::LIST_DIRECTORY, offset, path),
+                GCS,
+                &p,
+                None,
+            );
             assert_eq!(reply(&out[0]).6, vec![Nak::EndOfFile as u8]);
         }
         for (opcode, path, nak) in [
@@ -379,7 +415,7 @@ mod tests {
             (42, b"", Nak::UnknownCommand),
             (op::READ_FILE, b"", Nak::InvalidSession),
         ] {
-            let out = ftp.handle(&request(3, 0, opcode, 0, path), GCS, &p);
+            let out = ftp.handle(&request(3, 0, opcode, 0, path), GCS, &p, None);
             let (seq, _, code, req, _, _, data) = reply(&out[0]);
             assert_eq!((out.len(), seq, code, req), (1, 4, op::NAK, opcode));
             assert_eq!(data, vec![nak as u8], "{opcode}");
@@ -395,6 +431,7 @@ mod tests {
             &request(0, 0, op::OPEN_FILE_RO, 0, b"/parameters.params"),
             GCS,
             &p,
+            None,
         );
         let (_, session, opcode, _, _, _, size) = reply(&out[0]);
         assert_eq!(opcode, op::ACK);
@@ -404,7 +441,7 @@ mod tests {
         loop {
             let mut r = request(9, session, op::READ_FILE, offset, &[]);
             r.payload[4] = 100;
-            let (_, _, code, _, _, at, data) = reply(&ftp.handle(&r, GCS, &p)[0]);
+            let (_, _, code, _, _, at, data) = reply(&ftp.handle(&r, GCS, &p, None)[0]);
             if code == op::NAK {
                 assert_eq!(data, vec![Nak::EndOfFile as u8]);
                 break;
@@ -415,7 +452,12 @@ mod tests {
         }
         assert_eq!(got, file);
         // A burst: every payload full but the last, which completes it.
-        let out = ftp.handle(&request(20, session, op::BURST_READ_FILE, 0, &[]), GCS, &p);
+        let out = ftp.handle(
+            &request(20, session, op::BURST_READ_FILE, 0, &[]),
+            GCS,
+            &p,
+            None,
+        );
         let parts: Vec<_> = out.iter().map(reply).collect();
         let burst: Vec<u8> = parts.iter().flat_map(|r| r.6.clone()).collect();
         assert_eq!(burst, file);
@@ -432,6 +474,7 @@ mod tests {
             &request(30, 0, op::CALC_FILE_CRC32, 0, b"parameters.params"),
             GCS,
             &p,
+            None,
         );
         assert_eq!(
             reply(&out[0]).6,
@@ -441,9 +484,10 @@ mod tests {
             &request(31, session, op::TERMINATE_SESSION, 0, &[]),
             GCS,
             &p,
+            None,
         );
         assert_eq!(reply(&out[0]).2, op::ACK);
-        let out = ftp.handle(&request(32, session, op::READ_FILE, 0, &[]), GCS, &p);
+        let out = ftp.handle(&request(32, session, op::READ_FILE, 0, &[]), GCS, &p, None);
         assert_eq!(reply(&out[0]).6, vec![Nak::InvalidSession as u8]);
     }
 
@@ -452,14 +496,78 @@ mod tests {
         let (mut ftp, p) = (Ftp::default(), Params::default());
         let open = |s: u8| request(0, s, op::OPEN_FILE_RO, 0, b"parameters.params");
         for s in 0..SESSIONS as u8 {
-            let (_, session, code, ..) = reply(&ftp.handle(&open(s + 70), GCS, &p)[0]);
+            let (_, session, code, ..) = reply(&ftp.handle(&open(s + 70), GCS, &p, None)[0]);
             assert_eq!((session, code), (s + 70, op::ACK), "the client's number");
         }
         // The same number again reopens; a fifth is refused.
-        assert_eq!(reply(&ftp.handle(&open(70), GCS, &p)[0]).2, op::ACK);
-        let full = reply(&ftp.handle(&open(9), GCS, &p)[0]);
+        assert_eq!(reply(&ftp.handle(&open(70), GCS, &p, None)[0]).2, op::ACK);
+        let full = reply(&ftp.handle(&open(9), GCS, &p, None)[0]);
         assert_eq!(full.6, vec![Nak::NoSessionsAvailable as u8]);
-        ftp.handle(&request(0, 0, op::RESET_SESSIONS, 0, &[]), GCS, &p);
-        assert_eq!(reply(&ftp.handle(&open(9), GCS, &p)[0]).2, op::ACK);
+        ftp.handle(&request(0, 0, op::RESET_SESSIONS, 0, &[]), GCS, &p, None);
+        assert_eq!(reply(&ftp.handle(&open(9), GCS, &p, None)[0]).2, op::ACK);
+    }
+
+    /// Two logs, one of 500 bytes.
+    struct Two;
+
+    impl LogFiles for Two {
+        fn list(&self) -> Vec<(String, u32)> {
+            vec![("a.ulg".into(), 500), ("b.ulg".into(), 3)]
+        }
+        fn read(&self, name: &str) -> Option<Vec<u8>> {
+            match name {
+                "a.ulg" => Some((0..500).map(|i| i as u8).collect()),
+                "b.ulg" => Some(vec![1, 2, 3]),
+                _ => None,
+            }
+        }
+    }
+
+    #[test]
+    fn the_logs_folder_lists_and_opens_the_shells_logs() {
+        let (mut ftp, p) = (Ftp::default(), Params::default());
+        let logs: Option<&dyn LogFiles> = Some(&Two);
+        let out = ftp.handle(
+            &request(1, 0, op::LIST_DIRECTORY, 0, b"/logs/"),
+            GCS,
+            &p,
+            logs,
+        );
+        assert_eq!(reply(&out[0]).6, b"Fa.ulg\t500\0Fb.ulg\t3\0".to_vec());
+        let out = ftp.handle(
+            &request(1, 0, op::LIST_DIRECTORY, 0, b"/logs"),
+            GCS,
+            &p,
+            None,
+        );
+        assert_eq!(
+            reply(&out[0]).6,
+            vec![Nak::EndOfFile as u8],
+            "none kept: empty"
+        );
+        let out = ftp.handle(
+            &request(2, 4, op::OPEN_FILE_RO, 0, b"/logs/a.ulg"),
+            GCS,
+            &p,
+            logs,
+        );
+        assert_eq!(reply(&out[0]).6, 500u32.to_le_bytes().to_vec());
+        let out = ftp.handle(&request(3, 4, op::BURST_READ_FILE, 0, &[]), GCS, &p, logs);
+        let got: Vec<u8> = out.iter().flat_map(|m| reply(m).6).collect();
+        assert_eq!(got, (0..500).map(|i| i as u8).collect::<Vec<_>>());
+        for bad in [&b"/logs/c.ulg"[..], b"/logs/", b"/logs/a/b"] {
+            let out = ftp.handle(&request(5, 5, op::OPEN_FILE_RO, 0, bad), GCS, &p, logs);
+            assert_eq!(reply(&out[0]).6, vec![Nak::FileNotFound as u8], "{bad:?}");
+        }
+        let out = ftp.handle(
+            &request(6, 0, op::CALC_FILE_CRC32, 0, b"logs/b.ulg"),
+            GCS,
+            &p,
+            logs,
+        );
+        assert_eq!(
+            reply(&out[0]).6,
+            crc32_part(0, &[1, 2, 3]).to_le_bytes().to_vec()
+        );
     }
 }

@@ -135,6 +135,8 @@ pub struct Gateway {
     dropped_frames: u64,
     offboard: offboard::Offboard,
     mission: mission::MissionLink,
+    /// The shell's flight logs, for FTP.
+    logs: Option<Box<dyn ftp::LogFiles>>,
 }
 
 impl Gateway {
@@ -148,7 +150,13 @@ impl Gateway {
             dropped_frames: 0,
             offboard: offboard::Offboard::default(),
             mission: mission::MissionLink::default(),
+            logs: None,
         }
+    }
+
+    /// Serves these flight logs under FTP's /logs/.
+    pub fn serve_logs(&mut self, logs: Box<dyn ftp::LogFiles>) {
+        self.logs = Some(logs);
     }
 
     /// Requires MAVLink 2 signing with this key for everything that changes
@@ -324,7 +332,8 @@ impl Gateway {
             }
             M::FILE_TRANSFER_PROTOCOL(m) if for_us(m.target_system, m.target_component) => {
                 let to = (from.system_id, from.component_id);
-                self.links[link].ftp.handle(m, to, fc.params())
+                let logs = self.logs.as_deref();
+                self.links[link].ftp.handle(m, to, fc.params(), logs)
             }
             M::PARAM_REQUEST_READ(m) if for_us(m.target_system, m.target_component) => {
                 param::read(m, fc.params())

@@ -3,6 +3,7 @@
 //! first and sent as LOG_DATA, [`PER_TICK`] messages a tick per link, so a
 //! download never floods a socket. Without `--ulog` there are no logs.
 //! LOG_ERASE is refused with a STATUSTEXT: the logs are the host's files.
+//! The same folder is FTP's /logs/ ([`LogFolder`] as the gateway's [`LogFiles`]).
 
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
@@ -11,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::UNIX_EPOCH;
 
 use mavlink::common::MavMessage;
+use omni_link::ftp::LogFiles;
 use omni_link::logs::{self, LogEntry, LogRequest, DATA_LEN};
 
 /// LOG_DATA messages sent per tick per link (at 1 kHz: 1.4 MB/s of log a
@@ -26,34 +28,25 @@ struct Transfer {
     to: Option<SocketAddr>,
 }
 
-/// The logs served, and each link's download.
-pub struct LogServer {
-    dir: Option<PathBuf>,
-    /// The files as last listed (ids are indices).
-    listed: Vec<PathBuf>,
-    transfers: Vec<Option<Transfer>>,
+/// The .ulg files of one folder.
+#[derive(Debug, Clone)]
+pub struct LogFolder {
+    dir: PathBuf,
 }
 
-impl LogServer {
-    /// Serves the .ulg files beside `ulog` (none if not given) on `links` links.
-    pub fn new(ulog: Option<&Path>, links: usize) -> LogServer {
-        let dir = ulog.map(|p| match p.parent() {
+impl LogFolder {
+    /// The folder of the log file `ulog`.
+    pub fn of(ulog: &Path) -> LogFolder {
+        let dir = match ulog.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
-        });
-        LogServer {
-            dir,
-            listed: Vec::new(),
-            transfers: (0..links).map(|_| None).collect(),
-        }
+        };
+        LogFolder { dir }
     }
 
-    /// The .ulg files of the folder, oldest first (then by name), with their entries.
-    fn scan(&mut self) -> Vec<LogEntry> {
-        let Some(dir) = &self.dir else {
-            return Vec::new();
-        };
-        let mut found: Vec<(u32, PathBuf, u32)> = std::fs::read_dir(dir)
+    /// Each .ulg file with its entry, oldest first (then by name).
+    pub fn scan(&self) -> Vec<(PathBuf, LogEntry)> {
+        let mut found: Vec<(u32, PathBuf, u32)> = std::fs::read_dir(&self.dir)
             .into_iter()
             .flatten()
             .flatten()
@@ -69,11 +62,58 @@ impl LogServer {
             })
             .collect();
         found.sort();
-        self.listed = found.iter().map(|(_, p, _)| p.clone()).collect();
         found
-            .iter()
-            .map(|&(time_utc, _, size)| LogEntry { size, time_utc })
+            .into_iter()
+            .map(|(time_utc, p, size)| (p, LogEntry { size, time_utc }))
             .collect()
+    }
+}
+
+impl LogFiles for LogFolder {
+    fn list(&self) -> Vec<(String, u32)> {
+        self.scan()
+            .into_iter()
+            .filter_map(|(p, e)| Some((p.file_name()?.to_str()?.to_string(), e.size)))
+            .collect()
+    }
+
+    fn read(&self, name: &str) -> Option<Vec<u8>> {
+        // Only a name the listing gives: no other path is reachable.
+        let (path, _) = self
+            .scan()
+            .into_iter()
+            .find(|(p, _)| p.file_name().is_some_and(|n| n == name))?;
+        std::fs::read(path).ok()
+    }
+}
+
+/// The logs served, and each link's download.
+pub struct LogServer {
+    folder: Option<LogFolder>,
+    /// The files as last listed (ids are indices).
+    listed: Vec<PathBuf>,
+    transfers: Vec<Option<Transfer>>,
+}
+
+impl LogServer {
+    /// Serves the .ulg files of `folder` (none if not given) on `links` links.
+    pub fn new(folder: Option<LogFolder>, links: usize) -> LogServer {
+        LogServer {
+            folder,
+            listed: Vec::new(),
+            transfers: (0..links).map(|_| None).collect(),
+        }
+    }
+
+    /// The entries of the folder's logs, oldest first; their paths kept as the ids.
+    fn scan(&mut self) -> Vec<LogEntry> {
+        let found = self
+            .folder
+            .as_ref()
+            .map(LogFolder::scan)
+            .unwrap_or_default();
+        self.listed = found.iter().map(|(p, _)| p.clone()).collect();
+        found.into_iter().map(|(_, e)| e).collect()
     }
 
     /// The replies to a request from `from` on `link` now (data follows in [`LogServer::due`]).

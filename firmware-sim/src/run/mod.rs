@@ -314,6 +314,10 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         gw.require_signing(omni_link::signing::read_key(k)?);
         eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
     }
+    let folder = cfg.ulog.as_deref().map(log_server::LogFolder::of);
+    if let Some(f) = &folder {
+        gw.serve_logs(Box::new(f.clone()));
+    }
     let links = Links::open(&cfg.links)?;
     let replay = match &cfg.replay {
         Some(p) => recorder::read_inputs(p)?,
@@ -341,7 +345,7 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         buf: vec![0u8; 65536],
         stop: stop.clone(),
         diverged: None,
-        logs: log_server::LogServer::new(cfg.ulog.as_deref(), cfg.links.len()),
+        logs: log_server::LogServer::new(folder, cfg.links.len()),
     };
     let mut write_row = |row: &Row<N>| {
         if let Some(w) = out.as_mut() {
