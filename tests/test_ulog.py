@@ -383,3 +383,15 @@ def test_without_ulog_there_are_no_logs(sitl):
     sitl.m.mav.log_request_data_send(1, 1, 0, 0, 90)
     got = log_data(sitl, 0.5)
     assert [(m.id, m.ofs, m.count) for m in got] == [(0, 0, 0)], got
+
+
+def test_a_write_error_on_the_ulog_stops_the_run_and_names_the_file(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(SCENARIO)
+    proc = omnigcs.sitl.run("sim", scenario, "--out", tmp_path / "s.csv", "--ulog", "/dev/full")
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert "cannot write /dev/full" in proc.stderr, proc.stderr
+    rows = (tmp_path / "s.csv").read_text().splitlines()
+    assert 2 <= len(rows) < 200, "stopped at once, the CSV flushed up to there"
+    proc = omnigcs.sitl.run("sim", scenario, "--out", tmp_path / "s.csv", "--ulog", tmp_path / "no" / "x.ulg")
+    assert proc.returncode == 1 and "cannot create" in proc.stderr, proc.stderr

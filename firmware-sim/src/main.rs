@@ -154,6 +154,10 @@ struct RunArgs {
     /// definitions); the log protocol serves every .ulg file in its folder.
     #[arg(long, value_name = "FILE")]
     ulog: Option<PathBuf>,
+    /// Feed PX4's 3-D viewer (Hawkeye) as PX4 does: HIL_STATE_QUATERNION and
+    /// GLOBAL_POSITION_INT at 50 Hz, HEARTBEAT and HOME_POSITION, to 127.0.0.1:19410.
+    #[arg(long)]
+    hawkeye: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -336,6 +340,7 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
         record: a.record,
         replay: a.replay,
         ulog: a.ulog,
+        hawkeye: a.hawkeye,
     })
 }
 

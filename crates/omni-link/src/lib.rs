@@ -154,6 +154,14 @@ impl Gateway {
         }
     }
 
+    /// Makes `link` a viewer feed: it streams what PX4 sends its 3-D
+    /// viewer (Hawkeye) and nothing else ([`streams::Schedule::feed`]).
+    pub fn feed(&mut self, link: usize) {
+        if let Some(l) = self.links.get_mut(link) {
+            l.streams = streams::Schedule::feed();
+        }
+    }
+
     /// Serves these flight logs under FTP's /logs/.
     pub fn serve_logs(&mut self, logs: Box<dyn ftp::LogFiles>) {
         self.logs = Some(logs);

@@ -146,14 +146,15 @@ impl<const N: usize> Snapshot<N> {
         }
     }
 
-    /// Time since boot, ms (time_boot_ms).
+    /// Time since boot, ms (time_boot_ms), to the nearest (t is a whole
+    /// number of ticks, which the product may miss by a rounding).
     pub fn ms(&self) -> u32 {
-        (self.t * 1000.0) as u32
+        (self.t * 1000.0).round() as u32
     }
 
-    /// Time since boot, us (time_usec).
+    /// Time since boot, us (time_usec), to the nearest.
     pub fn us(&self) -> u64 {
-        (self.t * 1e6) as u64
+        (self.t * 1e6).round() as u64
     }
 
     /// A vehicle resting disarmed at the origin at time `t` (for tests).

@@ -59,7 +59,12 @@ pub struct RunConfig<const N: usize = 8> {
     pub replay: Option<PathBuf>,
     /// The flight as a ULog file (PX4's topics).
     pub ulog: Option<PathBuf>,
+    /// Feed PX4's 3-D viewer (Hawkeye) at 127.0.0.1:[`HAWKEYE_PORT`].
+    pub hawkeye: bool,
 }
+
+/// The port on 127.0.0.1 where PX4 sends its 3-D viewer's feed (instance 0).
+pub const HAWKEYE_PORT: u16 = 19410;
 
 fn unix_us() -> u64 {
     SystemTime::now()
@@ -92,6 +97,8 @@ struct Net {
     diverged: Option<f64>,
     /// The ULog files the log protocol serves.
     logs: log_server::LogServer,
+    /// The viewer feed's link (it gets its streams only, no events).
+    feed: Option<usize>,
 }
 
 impl Net {
@@ -212,7 +219,12 @@ impl Net {
         events.extend(self.gw.broadcast(tick.controller()));
         for k in 0..self.links.len() {
             let due = self.gw.periodic(k, tick.controller(), &v);
-            for m in events.iter().chain(due.iter()) {
+            let told = if self.feed == Some(k) {
+                &[][..]
+            } else {
+                &events[..]
+            };
+            for m in told.iter().chain(due.iter()) {
                 self.send(k, m, None);
             }
             let (data, to) = self.logs.due(k);
@@ -309,7 +321,15 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     let replaying = cfg.replay.is_some();
     let (params, warning) = ParamStore::open(cfg.params, &mut scenario.params, replaying);
     let dt = scenario.plant.dt;
-    let mut gw = Gateway::new(cfg.links.len());
+    let mut addrs = cfg.links.clone();
+    let feed = cfg.hawkeye.then(|| {
+        addrs.push(SocketAddr::from(([127, 0, 0, 1], HAWKEYE_PORT)));
+        addrs.len() - 1
+    });
+    let mut gw = Gateway::new(addrs.len());
+    if let Some(k) = feed {
+        gw.feed(k);
+    }
     if let Some(k) = &cfg.signing_key {
         gw.require_signing(omni_link::signing::read_key(k)?);
         eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
@@ -318,7 +338,7 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     if let Some(f) = &folder {
         gw.serve_logs(Box::new(f.clone()));
     }
-    let links = Links::open(&cfg.links)?;
+    let links = Links::open(&addrs)?;
     let replay = match &cfg.replay {
         Some(p) => recorder::read_inputs(p)?,
         None => Vec::new(),
@@ -345,7 +365,8 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         buf: vec![0u8; 65536],
         stop: stop.clone(),
         diverged: None,
-        logs: log_server::LogServer::new(folder, cfg.links.len()),
+        logs: log_server::LogServer::new(folder, addrs.len()),
+        feed,
     };
     let mut write_row = |row: &Row<N>| {
         if let Some(w) = out.as_mut() {

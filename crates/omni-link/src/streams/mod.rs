@@ -14,6 +14,7 @@ mod global_position_int;
 mod gps_raw_int;
 mod heartbeat;
 mod highres_imu;
+mod hil_state_quaternion;
 mod home_position;
 mod local_position_ned;
 mod mission_current;
@@ -51,6 +52,14 @@ const DEFAULT_STREAMS: &[(u32, f64)] = &[
     (ORBIT_EXECUTION_STATUS_DATA::ID, 2.0),
 ];
 
+/// The streams of a viewer feed (PX4's for Hawkeye), with their rates (Hz).
+const FEED_STREAMS: &[(u32, f64)] = &[
+    (HEARTBEAT_DATA::ID, 1.0),
+    (HOME_POSITION_DATA::ID, 1.0),
+    (GLOBAL_POSITION_INT_DATA::ID, 50.0),
+    (HIL_STATE_QUATERNION_DATA::ID, 50.0),
+];
+
 /// The message(s) of id `id` for a snapshot (ESC_STATUS: one per four
 /// rotors); None if we do not send it. The streamed messages and
 /// AUTOPILOT_VERSION (sent on request only).
@@ -67,6 +76,7 @@ pub fn build<const N: usize>(id: u32, s: &Snapshot<N>) -> Option<Vec<MavMessage>
         GPS_RAW_INT_DATA::ID => one(gps_raw_int::build(s)),
         HOME_POSITION_DATA::ID => one(home_position::build(s)),
         HIGHRES_IMU_DATA::ID => one(highres_imu::build(s)),
+        HIL_STATE_QUATERNION_DATA::ID => one(hil_state_quaternion::build(s)),
         ODOMETRY_DATA::ID => one(odometry::build(s)),
         ATTITUDE_TARGET_DATA::ID => one(attitude_target::build(s)),
         POSITION_TARGET_LOCAL_NED_DATA::ID => one(position_target_local_ned::build(s)),
@@ -123,6 +133,20 @@ impl Default for Schedule {
 }
 
 impl Schedule {
+    /// A viewer feed's streams (HIL_STATE_QUATERNION and GLOBAL_POSITION_INT
+    /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), all due at t = 0.
+    pub fn feed() -> Schedule {
+        let streams = FEED_STREAMS
+            .iter()
+            .map(|&(id, hz)| Stream {
+                id,
+                period: 1.0 / hz,
+                next: 0.0,
+            })
+            .collect();
+        Schedule { streams }
+    }
+
     /// The ids due at `t` (s), in table order; each is rescheduled (a stream
     /// more than a period late starts afresh rather than bursting).
     pub fn due(&mut self, t: f64) -> Vec<u32> {
