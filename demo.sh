@@ -5,8 +5,8 @@
 # attitude flips at a fixed position, a disturbance, a rotor failure) and
 # plot them, start `omni-sitl run` and fly it over MAVLink with the
 # ground-station scripts (a mission whose legs are flown at a 45-degree roll,
-# then an offboard square; tlog and plots written), and analyse what the
-# vehicle can do (with its force map).
+# then an offboard square; tlog, ULog, plots and a 3-D view in Rerun written),
+# and analyse what the vehicle can do (with its force map).
 # Output goes to ./out (or the folder given as $1).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -29,7 +29,9 @@ done
 
 echo "== over MAVLink: omni-sitl run, flown by the ground-station scripts =="
 port=24560
-"$bin" run --speed 4 --no-default-links --link "udp://127.0.0.1:$port" --tlog "$out/demo.tlog" --duration 600 &
+rm -f "$out/demo.ulg"
+"$bin" run --speed 4 --no-default-links --link "udp://127.0.0.1:$port" --tlog "$out/demo.tlog" \
+  --ulog "$out/demo.ulg" --duration 600 &
 sitl=$!
 trap 'kill $sitl 2>/dev/null || true' EXIT
 echo "-- a mission (gcs-scripts/plans/demo.plan): legs flown at a 45-degree roll"
@@ -41,10 +43,12 @@ kill $sitl 2>/dev/null || true
 wait $sitl 2>/dev/null || true
 trap - EXIT
 "$python" gcs-scripts/plot_tlog.py "$out/demo.tlog" --out "$out/demo-tlog"
+echo "-- the flight in 3-D (Rerun): $out/demo.rrd (open it with: .venv/bin/rerun $out/demo.rrd)"
+"$python" gcs-scripts/view.py "$out/demo.ulg" --save "$out/demo.rrd"
 
 echo "== hover allocation of the default vehicle (body FRD, z down) =="
 "$bin" alloc --wrench 0,0,-29.41995,0,0,0
 
 echo "== what the vehicle can do =="
 "$bin" analyze --plot "$out/force-sphere.png"
-echo "done: figures in $out/<scenario>/, force map in $out/force-sphere.png"
+echo "done: figures in $out/<scenario>/, force map in $out/force-sphere.png, the MAVLink flight in $out/demo.ulg and $out/demo.rrd"
