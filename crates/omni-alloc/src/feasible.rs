@@ -60,6 +60,27 @@ impl FeasibleSet {
         Ok(set)
     }
 
+    /// The same set with every rotor's top speed scaled by `fraction`
+    /// (a battery's sag, `omni_model::esc::speed_fraction`): every thrust
+    /// bound scales by its square, so the pure force set does too (exactly:
+    /// L(d) f^2 along every direction), and the margins are found again.
+    pub fn with_supply(&self, fraction: f64) -> FeasibleSet {
+        let k = fraction * fraction;
+        let mut set = FeasibleSet {
+            candidates: self
+                .candidates
+                .iter()
+                .map(|&(d, l, _)| (d, (1.0 + l) * k - 1.0, 0.0))
+                .collect(),
+            spacing: self.spacing,
+        };
+        for i in 0..set.candidates.len() {
+            let m = set.margin(&set.candidates[i].0);
+            set.candidates[i].2 = m;
+        }
+        set
+    }
+
     /// The hover margin with world up along `up` (body FRD, any length):
     /// the share of the weight every pure force can move by around the
     /// hover force (see the module); negative where hover is not possible.
@@ -185,6 +206,45 @@ mod tests {
     use super::*;
     use crate::analysis::{Pure, PureWrenchLp};
     use crate::{Allocator, Method};
+
+    /// A sagging supply's set, scaled from the full one, agrees with the
+    /// LP over the allocator's own capped bounds (a second method), and
+    /// shrinks: fewer attitudes, smaller margins.
+    #[test]
+    fn the_set_under_a_supply_cap_is_the_lp_over_the_capped_bounds() {
+        let v = Vehicle::paper_default();
+        let w = v.mass() * GRAVITY;
+        let failed: [bool; 8] = std::array::from_fn(|i| i == 5);
+        let full = FeasibleSet::new(&v, &failed).unwrap();
+        let same = full.with_supply(1.0);
+        assert_eq!(same.share(0.1), full.share(0.1));
+        assert_eq!(same.best(), full.best());
+        let mut last = (full.hover_share(), full.best().1);
+        for f in [0.95, 0.9, 0.85, 0.8] {
+            let set = full.with_supply(f);
+            let mut alloc = Allocator::new(&v, Method::Qp);
+            alloc.set_failed(failed);
+            alloc.set_supply(f);
+            let (lo, hi) = alloc.bounds();
+            let mut lp =
+                PureWrenchLp::new(v.effectiveness(), &lo, &hi, &failed, Pure::Force).unwrap();
+            for d in sphere(200) {
+                let lift = lp.max_along(&d).unwrap() / w - 1.0;
+                let m = set.margin(&d);
+                assert!(m <= lift + 0.01, "f {f} {d:?}: {m} > {lift}");
+                if m >= 0.0 {
+                    assert!(lift >= -0.01, "f {f} {d:?}: {m} at lift {lift}");
+                }
+            }
+            let now = (set.hover_share(), set.best().1);
+            assert!(
+                now.0 <= last.0 && now.1 < last.1,
+                "f {f}: {now:?} after {last:?}"
+            );
+            last = now;
+        }
+        assert!(last.0 < 0.9 * full.hover_share(), "{last:?}");
+    }
 
     /// The margin's sign agrees with the exact LP along up (the largest
     /// pure force there against the weight), away from the edge.

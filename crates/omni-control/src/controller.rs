@@ -51,13 +51,15 @@ pub struct FlightController<const N: usize = 8> {
     pub(crate) gains: Gains,
     pub(crate) estimator: Estimator,
     pub(crate) failures: FailureDetector<N>,
-    failover: Failover,
+    pub(crate) failover: Failover,
     /// A failure's action and when it is due, s.
     pub(crate) failure_action: Option<(f64, FailsafeAction)>,
     /// The battery as last measured.
     pub(crate) battery: BatteryReading,
     /// When the allocation last took the supply's top speed, s.
     pub(crate) supply_at: f64,
+    /// The supply the failover plans with.
+    pub(crate) supply_plan: crate::supply::SupplyPlan,
     /// DO_CHANGE_SPEED outside a mission: the position reference's speed
     /// limit instead of REF_VEL_MAX, m/s.
     pub(crate) speed_override: Option<f64>,
@@ -73,7 +75,7 @@ pub struct FlightController<const N: usize = 8> {
     /// Rotor speeds the ESCs report, rad/s (the last reading).
     esc_speeds: RotorVector<N>,
     pub(crate) t: f64,
-    dt: f64,
+    pub(crate) dt: f64,
     pub(crate) log: Log,
 }
 
@@ -100,6 +102,7 @@ impl<const N: usize> FlightController<N> {
             failure_action: None,
             battery: BatteryReading::default(),
             supply_at: f64::NEG_INFINITY,
+            supply_plan: Default::default(),
             speed_override: None,
             commander: Commander::default(),
             land: LandDetector::default(),

@@ -56,10 +56,16 @@ pub enum Degraded {
 /// Time a double failure leaves the vehicle to turn before its action, s.
 pub const ACTION_DELAY: f64 = 3.0;
 
-/// The failover state: the feasible set of the present failures.
+/// The failover state: the feasible set of the present failures, at the
+/// full supply and as the battery's cap on the drives leaves it.
 #[derive(Debug, Clone, Default)]
 pub struct Failover {
+    /// The set with the drives' full top speed.
+    full: Option<FeasibleSet>,
+    /// The set under the supply's cap (the one clamped to).
     set: Option<FeasibleSet>,
+    /// The supply's share of the drives' top speed (0: not yet told, as 1).
+    supply: f64,
     /// The last target clamped and what it became.
     last: Option<(UnitQuaternion<f64>, UnitQuaternion<f64>)>,
     /// When a clamp was last told, s.
@@ -78,6 +84,7 @@ impl Failover {
     ) -> Degraded {
         self.last = None;
         self.told = None;
+        self.full = None;
         let count = failed.iter().filter(|f| **f).count();
         if count == 0 {
             self.set = None;
@@ -96,7 +103,11 @@ impl Failover {
             return Degraded::Underactuated;
         }
         let set = match FeasibleSet::new(v, failed) {
-            Ok(set) => set,
+            Ok(full) => {
+                let capped = self.capped(&full);
+                self.full = Some(full);
+                capped
+            }
             Err(e) => {
                 self.set = None;
                 log.say(true, format!("hover set not found ({e}): landing level"));
@@ -130,6 +141,26 @@ impl Failover {
             return Degraded::ActAfterTurn(action);
         }
         Degraded::Continue
+    }
+
+    /// `full` under the supply's cap (itself at full supply).
+    fn capped(&self, full: &FeasibleSet) -> FeasibleSet {
+        if self.supply > 0.0 && self.supply < 1.0 {
+            full.with_supply(self.supply)
+        } else {
+            full.clone()
+        }
+    }
+
+    /// The drives' top speed is now `fraction` of their rating (the
+    /// battery's sag): the set clamped to shrinks with it (exactly: every
+    /// thrust bound by its square).
+    pub fn set_supply(&mut self, fraction: f64) {
+        self.supply = fraction;
+        if let Some(full) = &self.full {
+            self.set = Some(self.capped(full));
+            self.last = None;
+        }
     }
 
     /// Whether an attitude set is in force (some rotor failed, full rank).
@@ -248,6 +279,42 @@ mod tests {
         assert!(told
             .iter()
             .all(|e| e.text.contains("instead") && e.text.len() <= 50));
+    }
+
+    #[test]
+    fn a_sagging_supply_shrinks_the_set_the_clamp_holds_to() {
+        let v = Vehicle::paper_default();
+        let (mut f, mut log, s) = (Failover::default(), Log::default(), settings());
+        let failed: [bool; 8] = std::array::from_fn(|i| i == 1);
+        f.failed(&v, &failed, &s, &mut log);
+        let full = FeasibleSet::new(&v, &failed).unwrap();
+        let capped = full.with_supply(0.85);
+        // An attitude with the margin at full supply, not under the cap.
+        let q = (0..360)
+            .step_by(5)
+            .flat_map(|r| (-85..=85).step_by(5).map(move |p| (r, p)))
+            .map(|(r, p)| {
+                UnitQuaternion::from_euler_angles(
+                    f64::from(r).to_radians(),
+                    f64::from(p).to_radians(),
+                    0.0,
+                )
+            })
+            .find(|q| {
+                let up = q.inverse_transform_vector(&-Vector3::z());
+                full.margin(&up) >= 0.15 && capped.margin(&up) < 0.1
+            })
+            .expect("an attitude the sag takes away");
+        assert_eq!(f.clamp(&q, &s, 0.0, &mut log), q, "kept at full supply");
+        f.set_supply(0.85);
+        let to = f.clamp(&q, &s, 0.0, &mut log);
+        assert_ne!(to, q, "turned under the cap");
+        // The target margin, or the best there is under the cap (0.07 here).
+        let m = capped.margin(&to.inverse_transform_vector(&-Vector3::z()));
+        let want = capped.best().1.min(0.1);
+        assert!(m >= want - 1e-9, "{m} < {want}");
+        f.set_supply(1.0);
+        assert_eq!(f.clamp(&q, &s, 0.0, &mut log), q, "the full set again");
     }
 
     #[test]

@@ -113,3 +113,50 @@ fn sim_bat_drain_empties_the_pack_while_armed_and_the_levels_act() {
     );
     assert!(!t.controller().armed(), "landed and disarmed");
 }
+
+/// A rotor fails after 20 s of hover on a pack at `remaining`: the
+/// failover's words, "7 rotors left: margin 0.10 at S% of attitudes" and
+/// "best: margin M at ...", as (S, M).
+fn failover_figures(remaining: f64) -> (f64, f64) {
+    let mut t = Tick::resting_default();
+    t.battery_mut().used_mah = (1.0 - remaining) * CAPACITY_MAH;
+    let fc = t.controller_mut();
+    fc.command(Command::Arm { force: false });
+    fc.command(Command::Takeoff {
+        altitude: Some(3.0),
+    });
+    for _ in 0..20_000 {
+        t.step(None);
+    }
+    t.take_events();
+    t.set_rotor_failed(1, true);
+    let mut said = Vec::new();
+    for _ in 0..1_000 {
+        t.step(None);
+        said.extend(t.take_events().into_iter().map(|e| e.text));
+    }
+    let number = |key: &str, after: &str| -> f64 {
+        let s = said
+            .iter()
+            .find(|s| s.contains(key))
+            .unwrap_or_else(|| panic!("no {key:?} in {said:?}"));
+        let rest = &s[s.find(after).expect("the figure") + after.len()..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        rest[..end].parse().expect("a number")
+    };
+    (
+        number("rotors left", "at "),
+        number("best: margin", "margin "),
+    )
+}
+
+#[test]
+fn a_low_battery_shrinks_the_attitudes_a_failure_leaves() {
+    let (share_full, best_full) = failover_figures(1.0);
+    let (share_low, best_low) = failover_figures(0.02);
+    println!("full pack: {share_full} % of attitudes, best {best_full}; 2 % left: {share_low} %, best {best_low}");
+    assert!(share_low < share_full - 3.0, "{share_low} vs {share_full}");
+    assert!(best_low < best_full - 0.02, "{best_low} vs {best_full}");
+}
