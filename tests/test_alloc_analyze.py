@@ -8,6 +8,8 @@ bad input (a clear error, a non-zero exit, nothing printed as a result).
 import json
 import math
 
+import numpy as np
+
 from omnigcs.sitl import run as omni_sitl
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -99,8 +101,22 @@ def test_analyze_json_contract_and_paper_vehicle(tmp_path):
     assert 0.0 < att["crossing_share"] < 0.5
     data = png.read_bytes()
     assert data.startswith(PNG_SIGNATURE) and len(data) > 10_000
-    # Two panels: the force map over the attitude map.
-    assert (int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")) == (900, 940)
+    # Three panels: the force map, the attitude map, each failure's set.
+    assert (int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")) == (900, 1410)
+    # Rotor 1's small map (the third panel's first): its black cells, the
+    # attitudes without hover, weighted by cos(elevation) (an equal-angle
+    # grid), are the JSON's share without hover (the LP along up), and a
+    # band along the edge: the margin is negative within the candidates'
+    # spacing (8 degrees) of it, on the safe side. Measured 0.46 vs 0.39.
+    import matplotlib.image
+    img = matplotlib.image.imread(str(png))
+    top, left, w = 940 + 70, 20, 200
+    h = w // 2
+    cells = img[top:top + h, left:left + w, :3]
+    black = np.all(cells < 0.02, axis=2)
+    weight = np.cos(np.radians(90.0 - 180.0 * (np.arange(h) + 0.5) / h))[:, None]
+    no_hover = float((black * weight).sum() / (weight.sum() * w))
+    assert 0.0 <= no_hover - (1.0 - share[(1,)]) < 0.1, (no_hover, share[(1,)])
 
 
 def test_analyze_says_plainly_that_apc1_cannot_hover(apc1_vehicle):

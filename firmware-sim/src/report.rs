@@ -174,7 +174,8 @@ pub fn analyze<const N: usize>(
     }
     if let Some(path) = plot_to {
         let map = force_map(&v, &c)?;
-        plot::write_png(&map, Some(&attitude), path)?;
+        let failures = plot::failures::FailureMaps::of(&v, 36, 72);
+        plot::write_png(&map, Some(&attitude), Some(&failures), path)?;
         if !as_json {
             println!("plot: {}", path.display());
         }

@@ -1,7 +1,10 @@
 //! A PNG map of the largest pure force over the sphere of body directions
 //! (equirectangular: azimuth across, elevation up), drawn without a plotting
 //! library: a colour map, a colour bar, and labels in a 3x5 pixel font;
-//! below it, the attitude map (`report::AttitudeMap`) on the same axes.
+//! below it, the attitude map (`report::AttitudeMap`) on the same axes,
+//! and each single failure's feasible set ([`failures`]).
+
+pub mod failures;
 
 use std::io::BufWriter;
 use std::path::Path;
@@ -276,13 +279,15 @@ fn attitude_panel(cv: &mut Canvas, a: &AttitudeMap, top: usize) {
     cv.text(MAP_X, top + 36, &legend, 2);
 }
 
-/// Writes the force map, and the attitude map below it when given, as a PNG.
+/// Writes the force map, and below it the attitude map and the failures'
+/// maps when given, as a PNG.
 pub fn write_png(
     map: &ForceMap,
     attitude: Option<&AttitudeMap>,
+    failures: Option<&failures::FailureMaps>,
     path: &Path,
 ) -> anyhow::Result<()> {
-    let height = if attitude.is_some() { 2 * H } else { H };
+    let height = H * (1 + usize::from(attitude.is_some()) + usize::from(failures.is_some()));
     let mut cv = Canvas {
         px: vec![[255, 255, 255]; W * height],
     };
@@ -293,6 +298,10 @@ pub fn write_png(
     titles(&mut cv, map);
     if let Some(a) = attitude {
         attitude_panel(&mut cv, a, H);
+    }
+    if let Some(f) = failures {
+        let top = H * (1 + usize::from(attitude.is_some()));
+        failures::panel(&mut cv, f, top);
     }
     let file =
         std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
@@ -325,6 +334,7 @@ fn glyph(c: char) -> u16 {
         '(' => [2, 4, 4, 4, 2],
         ')' => [2, 1, 1, 1, 2],
         ':' => [0, 2, 0, 2, 0],
+        '%' => [5, 1, 2, 4, 5],
         'A' => [2, 5, 7, 5, 5],
         'B' => [6, 5, 6, 5, 6],
         'C' => [7, 4, 4, 4, 7],
