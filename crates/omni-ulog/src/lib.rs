@@ -108,14 +108,21 @@ impl<W: Write> Writer<W> {
 
     /// One message: its header (size, type) and payload.
     fn emit(&mut self, kind: u8, what: &str, payload: &[u8]) -> Result<(), UlogError> {
-        let len = u16::try_from(payload.len()).map_err(|_| UlogError::TooLong {
-            what: what.to_string(),
-            len: payload.len(),
-        })?;
         self.buf.clear();
-        self.buf.extend_from_slice(&len.to_le_bytes());
-        self.buf.push(kind);
+        self.buf.extend_from_slice(&[0, 0, kind]);
         self.buf.extend_from_slice(payload);
+        self.send(what)
+    }
+
+    /// Sends the message in `buf` (its first three bytes the header, the
+    /// size filled in here).
+    fn send(&mut self, what: &str) -> Result<(), UlogError> {
+        let n = self.buf.len() - 3;
+        let len = u16::try_from(n).map_err(|_| UlogError::TooLong {
+            what: what.to_string(),
+            len: n,
+        })?;
+        self.buf[..2].copy_from_slice(&len.to_le_bytes());
         self.w.write_all(&self.buf)?;
         Ok(())
     }
@@ -212,10 +219,12 @@ impl<W: Write> Writer<W> {
 
     /// One sample of a subscribed message (its timestamp in its first field).
     pub fn write<M: Message>(&mut self, topic: &Topic<M>, m: &M) -> Result<(), UlogError> {
-        let mut payload = Vec::with_capacity(64);
-        payload.extend_from_slice(&topic.id.to_le_bytes());
-        m.put(&mut payload);
-        self.emit(b'D', M::NAME, &payload)
+        // Encoded into the writer's own buffer: no allocation per sample.
+        self.buf.clear();
+        self.buf.extend_from_slice(&[0, 0, b'D']);
+        self.buf.extend_from_slice(&topic.id.to_le_bytes());
+        m.put(&mut self.buf);
+        self.send(M::NAME)
     }
 
     /// A logged string at time `t_us`, us (cut to what one message holds).
