@@ -272,7 +272,16 @@ def from_tlog(view, path):
 
 
 def from_live(view, url, duration, timeout):
+    """A running SITL until `duration` vehicle seconds (None: until Ctrl-C,
+    which ends it as its end would: what came is kept)."""
     link = omnigcs.connect(url, timeout=timeout, verbose=False)
+    try:
+        follow(view, link, url, duration, timeout)
+    except KeyboardInterrupt:
+        pass
+
+
+def follow(view, link, url, duration, timeout):
     src = MavlinkSource(view)
     start, wall = None, time.time()
     while True:

@@ -64,8 +64,8 @@ pub struct Failover {
     full: Option<FeasibleSet>,
     /// The set under the supply's cap (the one clamped to).
     set: Option<FeasibleSet>,
-    /// The supply's share of the drives' top speed (0: not yet told, as 1).
-    supply: f64,
+    /// The supply's share of the drives' top speed (None: full).
+    supply: Option<f64>,
     /// The last target clamped and what it became.
     last: Option<(UnitQuaternion<f64>, UnitQuaternion<f64>)>,
     /// When a clamp was last told, s.
@@ -145,10 +145,9 @@ impl Failover {
 
     /// `full` under the supply's cap (itself at full supply).
     fn capped(&self, full: &FeasibleSet) -> FeasibleSet {
-        if self.supply > 0.0 && self.supply < 1.0 {
-            full.with_supply(self.supply)
-        } else {
-            full.clone()
+        match self.supply {
+            Some(f) if f < 1.0 => full.with_supply(f),
+            _ => full.clone(),
         }
     }
 
@@ -156,7 +155,7 @@ impl Failover {
     /// battery's sag): the set clamped to shrinks with it (exactly: every
     /// thrust bound by its square).
     pub fn set_supply(&mut self, fraction: f64) {
-        self.supply = fraction;
+        self.supply = Some(fraction);
         if let Some(full) = &self.full {
             self.set = Some(self.capped(full));
             self.last = None;

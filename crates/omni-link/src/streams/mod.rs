@@ -120,7 +120,14 @@ pub struct Schedule {
 impl Default for Schedule {
     /// Every default stream at its default rate, all due at t = 0.
     fn default() -> Self {
-        let streams = DEFAULT_STREAMS
+        Schedule::of(DEFAULT_STREAMS)
+    }
+}
+
+impl Schedule {
+    /// The streams of a table of (id, Hz), all due at t = 0.
+    fn of(table: &[(u32, f64)]) -> Schedule {
+        let streams = table
             .iter()
             .map(|&(id, hz)| Stream {
                 id,
@@ -130,21 +137,11 @@ impl Default for Schedule {
             .collect();
         Schedule { streams }
     }
-}
 
-impl Schedule {
     /// A viewer feed's streams (HIL_STATE_QUATERNION and GLOBAL_POSITION_INT
     /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), all due at t = 0.
     pub fn feed() -> Schedule {
-        let streams = FEED_STREAMS
-            .iter()
-            .map(|&(id, hz)| Stream {
-                id,
-                period: 1.0 / hz,
-                next: 0.0,
-            })
-            .collect();
-        Schedule { streams }
+        Schedule::of(FEED_STREAMS)
     }
 
     /// The ids due at `t` (s), in table order; each is rescheduled (a stream
