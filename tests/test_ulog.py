@@ -395,3 +395,21 @@ def test_a_write_error_on_the_ulog_stops_the_run_and_names_the_file(tmp_path):
     assert 2 <= len(rows) < 200, "stopped at once, the CSV flushed up to there"
     proc = omnigcs.sitl.run("sim", scenario, "--out", tmp_path / "s.csv", "--ulog", tmp_path / "no" / "x.ulg")
     assert proc.returncode == 1 and "cannot create" in proc.stderr, proc.stderr
+
+
+def test_a_parameter_changed_in_flight_is_logged_when_it_changed(start_sitl, tmp_path):
+    path = tmp_path / "p.ulg"
+    sitl = start_sitl("--ulog", path)
+    v = sitl.connect(timeout=5.0, verbose=False)
+    v.pump(sim=1.0)
+    now, refused = v.param_set("MIS_TAKEOFF_ALT", 3.5)
+    assert not refused and now == pytest.approx(3.5)
+    t_set = v.t
+    v.pump(sim=1.0)
+    sitl.stop()
+    log = ULog(str(path))
+    assert log.initial_parameters["MIS_TAKEOFF_ALT"] == pytest.approx(2.0)
+    changed = [(ts * 1e-6, name, value) for ts, name, value in log.changed_parameters]
+    hits = [c for c in changed if c[1] == "MIS_TAKEOFF_ALT"]
+    assert len(hits) == 1 and hits[0][2] == pytest.approx(3.5), changed
+    assert abs(hits[0][0] - t_set) < 0.2, (hits, t_set)
