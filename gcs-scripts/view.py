@@ -49,7 +49,7 @@ class Vehicle:
         flip = (1, -1, -1) if spec.get("frame", "frd") == "flu" else (1, 1, 1)
         com = spec.get("centre_of_mass", [0.0, 0.0, 0.0])
         rho = spec.get("air_density", 1.225)
-        self.positions, self.axes, self.limits = [], [], []
+        self.positions, self.axes, self.limits, self.k = [], [], [], []
         for k, r in enumerate(spec.get("rotors", []), 1):
             try:
                 p = [(r["position"][i] - com[i]) * flip[i] for i in range(3)]
@@ -64,10 +64,9 @@ class Vehicle:
             self.positions.append(p)
             self.axes.append([x / norm for x in a])
             self.limits.append((top, reverse))
+            self.k.append(top / prop["rpm_range"][1] ** 2)  # forward thrust per rpm^2
         if not self.positions:
             raise GcsError(f"{path}: no [[rotors]]")
-        self.k = [lim[0] / (props[r["propeller"]]["rpm_range"][1] ** 2) for lim, r in
-                  zip(self.limits, spec["rotors"])]
 
     def thrust_of_rpm(self, i, rpm):
         """A rotor's thrust (N, signed) at a signed speed (rpm), by its top C_T."""

@@ -147,7 +147,7 @@ def test_the_ground_truth_equals_the_csv_of_the_same_run(flown):
     rates = topic(ulog, "vehicle_angular_velocity_groundtruth")
     esc = topic(ulog, "esc_status")
     r, i = at_csv_times(rows, pos)
-    assert len(r) == len(rows) - 0 or len(r) > 0.99 * len(rows), (len(r), len(rows))
+    assert len(r) == len(rows), "a ULog sample at every CSV row (10 ms, stage ends on it)"
     eps = 2e-6  # float32
     for k, axis in enumerate("xyz"):
         np.testing.assert_allclose(pos[axis][i], r[:, 1 + k], atol=eps * 10, rtol=eps)
