@@ -9,4 +9,10 @@ cargo clippy --all-targets --release -- -D warnings
 cargo test --workspace --release
 test -x target/release/omni-sitl
 python=$(scripts/venv.sh)
-OMNI_SITL="$PWD/target/release/omni-sitl" "$python" -m pytest tests -q
+export OMNI_SITL="$PWD/target/release/omni-sitl"
+# The system tests mostly wait on the vehicle's clock (their CPU is a fifth
+# of their time): two workers, one test file each at a time, so the clients'
+# real-time examples fly beside the rest; the tests that measure the host's
+# timing (tick overruns under a flood, a stall) run alone afterwards.
+"$python" -m pytest tests -q -n 2 --dist loadfile -m "not serial"
+"$python" -m pytest tests -q -m serial

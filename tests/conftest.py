@@ -25,6 +25,12 @@ SPEED = 5.0  # the fixtures' SITL speed factor
 ALT = 2.0  # takeoff altitude above home (MIS_TAKEOFF_ALT default), m
 
 
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "serial: measures the host's timing (tick overruns, a stall); test.sh runs these "
+        "alone, after the others, which it runs on parallel workers")
+
+
 @pytest.fixture(scope="session")
 def repo():
     """The repository root."""

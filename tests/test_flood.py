@@ -26,6 +26,8 @@ import sys
 import textwrap
 import time
 
+import pytest
+
 from omnigcs import MAV
 
 FLOODER = textwrap.dedent("""
@@ -74,6 +76,7 @@ FLOODER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.serial
 def test_a_10k_per_second_flood_from_one_client_starves_nobody(start_sitl):
     sitl = start_sitl(speed=1, links=2)  # link 0: the measuring client, link 1: the flooder
     m = sitl.connect(0, timeout=5.0, verbose=False)

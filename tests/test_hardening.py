@@ -9,6 +9,8 @@ import math
 import random
 import time
 
+import pytest
+
 from omnigcs import MAV
 
 
@@ -49,6 +51,7 @@ def datagrams(mav, rng, n):
             yield frames[rng.randrange(len(frames))]
 
 
+@pytest.mark.serial
 def test_a_flood_of_bad_datagrams_changes_nothing(start_sitl):
     sitl = start_sitl(speed=2, links=2)
     links = [sitl.connect(k, timeout=5.0, verbose=False) for k in (0, 1)]

@@ -31,6 +31,10 @@ def flown(link, seconds, send):
 
 def test_sticks_fly_posctl_as_px4s_position_mode(hover):
     sitl, home = hover
+    # The sticks are sent paced in wall time: a host that stalls the sender
+    # for 0.1 s (0.5 s of the vehicle's at --speed 5) must not end the test
+    # in a stick-loss return; the loss itself is the next test's.
+    assert sitl.param_set("COM_RC_LOSS_T", 5.0)[0] == 5.0
     centred = sticks(sitl)
     sitl.pump(sim=0.5, send=centred, rate=20)
     sitl.set_mode("POSCTL", send=centred)

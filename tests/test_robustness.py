@@ -10,6 +10,8 @@ import socket
 import subprocess
 import time
 
+import pytest
+
 import omnigcs
 from omnigcs import MAV, units
 from omnigcs import mission as ms
@@ -165,6 +167,9 @@ def test_position_targets_the_sitl_cannot_read_are_refused_once_a_second(hover):
         start = len(sitl.texts)
         t0 = sitl.sim_time()
         sitl.pump(sim=3.0, send=send, rate=20.0, timeout=20)
+        # What the last targets of this case were answered with is still
+        # on its way: let it arrive before the next case counts its own.
+        sitl.pump(sim=0.5, timeout=5)
         told = [t for t in sitl.texts[start:] if "target refused" in t]
         assert told and all(why in t for t in told), (why, told)
         assert 2 <= len(told) <= 4, (why, told, sitl.sim_time() - t0)
@@ -189,6 +194,7 @@ def test_legacy_set_mode_with_px4_custom_modes(hover):
     assert sitl.mode() == "RTL"
 
 
+@pytest.mark.serial
 def test_a_host_stall_is_not_a_failsafe(start_sitl, take_off):
     """The SITL stopped for 3 s (SIGSTOP: any host stall) then caught up
     the 3 s of simulation in 40 ms, so a client that kept streaming was 3 s
