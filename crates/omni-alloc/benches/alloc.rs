@@ -1,8 +1,11 @@
-//! Allocation latency: the pseudo-inverse fast path, saturated demands just
-//! outside what the rotors can give, and demands far outside it.
+//! Allocation latency: the pseudo-inverse fast path; saturated demands just
+//! outside what the rotors can give, warm (a demand turning a tick's worth
+//! at a time), cold (no last active set) and by Clarabel (the reference);
+//! demands far outside; the clipped pseudo-inverse; and the band's
+//! allocation as the flight controller flies it.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use omni_alloc::{Allocator, Method};
+use omni_alloc::{Allocator, Method, Solver, DEFAULT_BAND_MARGIN, DEFAULT_TARGET_SCALE};
 use omni_model::{Vehicle, Wrench, GRAVITY};
 
 fn bench(c: &mut Criterion) {
@@ -32,10 +35,32 @@ fn bench(c: &mut Criterion) {
     for w in &saturated {
         assert!(qp.allocate(w).map(|a| a.solved).unwrap_or(false));
     }
+    // Warm: a saturated demand turning slowly, a tick's change at a time
+    // (the last active set is almost always the next one's).
+    let turning = |t: f64| {
+        let (s, c) = t.sin_cos();
+        hover + Wrench::new(40.0 * c, 40.0 * s, 0.0, s, -c, 2.0)
+    };
+    for solver in [Solver::ActiveSet, Solver::Clarabel] {
+        qp.set_solver(solver);
+        let a = qp.allocate(&turning(0.0));
+        assert!(a.map(|a| a.solved && a.saturated).unwrap_or(false));
+    }
+    qp.set_solver(Solver::ActiveSet);
+    let mut t = 0.0;
+    c.bench_function("alloc_saturated_warm", |b| {
+        b.iter(|| {
+            t += 1e-3;
+            qp.allocate(black_box(&turning(t)))
+        })
+    });
+    // Cold: the four demands, each with no warm start (the active-set
+    // method from the least thrust, then the polish).
     let mut k = 0;
-    c.bench_function("alloc_qp_saturated", |b| {
+    c.bench_function("alloc_saturated_cold", |b| {
         b.iter(|| {
             k = (k + 1) % saturated.len();
+            qp.set_solver(Solver::ActiveSet);
             qp.allocate(black_box(&saturated[k]))
         })
     });
@@ -43,10 +68,34 @@ fn bench(c: &mut Criterion) {
         Wrench::new(400.0, -300.0, 200.0, 50.0, -40.0, 30.0),
         Wrench::new(0.0, 0.0, -500.0, 0.0, 0.0, 100.0),
     ];
-    c.bench_function("alloc_qp_unattainable", |b| {
+    c.bench_function("alloc_unattainable_cold", |b| {
         b.iter(|| {
             k = (k + 1) % far.len();
+            qp.set_solver(Solver::ActiveSet);
             qp.allocate(black_box(&far[k]))
+        })
+    });
+    // The reference: Clarabel's interior point on every solve, then the polish.
+    qp.set_solver(Solver::Clarabel);
+    c.bench_function("alloc_saturated_clarabel", |b| {
+        b.iter(|| {
+            k = (k + 1) % saturated.len();
+            qp.allocate(black_box(&saturated[k]))
+        })
+    });
+    // As the flight controller flies it: the drives' band kept clear (the
+    // demand's least squares about the last thrusts in speed scales, and
+    // the sides chosen on the low-passed demand: up to three solves).
+    let mut band = Allocator::new(&v, Method::Qp);
+    band.set_band_margin(DEFAULT_BAND_MARGIN, DEFAULT_TARGET_SCALE);
+    for i in 0..1000 {
+        let _ = band.allocate(&turning(i as f64 * 1e-3));
+    }
+    let mut t = 1.0;
+    c.bench_function("alloc_band_saturated_warm", |b| {
+        b.iter(|| {
+            t += 1e-3;
+            band.allocate(black_box(&turning(t)))
         })
     });
     let mut pinv = Allocator::new(&v, Method::Pinv);

@@ -70,6 +70,18 @@ impl<const N: usize> Problem<'_, N> {
 
     /// The exact optimum for a given active set (`Free` entries are solved).
     pub fn polish(&self, sets: &[Bound; N]) -> RotorVector<N> {
+        self.polish_with_lambda(sets, &self.weights.map(f64::sqrt))
+            .0
+    }
+
+    /// [`Problem::polish`], and stage 2's multipliers lambda of the wrench
+    /// when the free thrusts span all six axes (then u_F = -Y_F^T lambda
+    /// exactly, from the same factorisation).
+    fn polish_with_lambda(
+        &self,
+        sets: &[Bound; N],
+        sqrt_w: &SVector<f64, 6>,
+    ) -> (RotorVector<N>, Option<SVector<f64, 6>>) {
         let mut u = RotorVector::<N>::zeros();
         for (i, s) in sets.iter().enumerate() {
             u[i] = match s {
@@ -78,27 +90,40 @@ impl<const N: usize> Problem<'_, N> {
                 Bound::Free => 0.0,
             };
         }
-        let sqrt_w = self.weights.map(f64::sqrt);
-        let rhs = (self.demand - self.y * u).component_mul(&sqrt_w);
+        let rhs = (self.demand - self.y * u).component_mul(sqrt_w);
         let mut m = SMatrix::<f64, 6, N>::zeros();
         for (i, s) in sets.iter().enumerate() {
             if *s == Bound::Free {
-                m.set_column(i, &self.y.column(i).component_mul(&sqrt_w));
+                m.set_column(i, &self.y.column(i).component_mul(sqrt_w));
             }
         }
         // Only the free thrusts move (the SVD may leave 1e-11 on zero columns).
-        let delta = min_norm_least_squares(&m, &rhs);
+        let (delta, dual) = least_squares(&m, &rhs);
         for (i, s) in sets.iter().enumerate() {
             if *s == Bound::Free {
                 u[i] += delta[i];
             }
         }
-        u
+        // delta_F = M^T y = Y_F^T W^1/2 y: lambda = -W^1/2 y.
+        (u, dual.map(|y| -y.component_mul(sqrt_w)))
     }
 
     /// The first KKT violation of u under the active set, or None if u is the
     /// exact optimum (to the relative tolerance `tol`).
     pub fn violation(&self, u: &RotorVector<N>, sets: &[Bound; N], tol: f64) -> Option<Violation> {
+        self.violation_given(u, sets, tol, None, self.gradient_scale())
+    }
+
+    /// [`Problem::violation`], with stage 2's lambda when it is known and
+    /// the gradient's scale.
+    fn violation_given(
+        &self,
+        u: &RotorVector<N>,
+        sets: &[Bound; N],
+        tol: f64,
+        lambda: Option<SVector<f64, 6>>,
+        gradient_scale: f64,
+    ) -> Option<Violation> {
         let span = (self.hi - self.lo).amax().max(1.0);
         // Primal feasibility of the free thrusts.
         let mut worst: Option<(f64, Violation)> = None;
@@ -123,7 +148,7 @@ impl<const N: usize> Problem<'_, N> {
         // Stage 1: g = Y^T W (Y u - w) is zero on free thrusts, <= 0 at an
         // upper bound (raising would not help), >= 0 at a lower one.
         let g = self.gradient(u);
-        let gtol = tol * self.gradient_scale();
+        let gtol = tol * gradient_scale;
         let mut worst: Option<(f64, Violation)> = None;
         for i in 0..N {
             let bad = match sets[i] {
@@ -151,12 +176,14 @@ impl<const N: usize> Problem<'_, N> {
         if !(0..N).any(weak) {
             return None;
         }
-        let mut yf = SMatrix::<f64, 6, N>::zeros();
-        for i in (0..N).filter(|&i| sets[i] == Bound::Free) {
-            yf.set_column(i, &self.y.column(i));
-        }
         // lambda = argmin |u_F + Y_F^T lambda|: (Y_F Y_F^T) lambda = -Y_F u_F.
-        let lambda = least_squares_lambda(&yf, u);
+        let lambda = lambda.unwrap_or_else(|| {
+            let mut yf = SMatrix::<f64, 6, N>::zeros();
+            for i in (0..N).filter(|&i| sets[i] == Bound::Free) {
+                yf.set_column(i, &self.y.column(i));
+            }
+            least_squares_lambda(&yf, u)
+        });
         let ytl = self.y.transpose() * lambda;
         let utol = tol * span;
         let mut worst: Option<(f64, Violation)> = None;
@@ -198,9 +225,10 @@ impl<const N: usize> Problem<'_, N> {
         rounds: usize,
     ) -> Option<(RotorVector<N>, [Bound; N])> {
         let mut seen: Vec<[Bound; N]> = Vec::new();
+        let (sqrt_w, gradient_scale) = (self.weights.map(f64::sqrt), self.gradient_scale());
         for _ in 0..rounds {
-            let u = self.polish(&sets);
-            match self.violation(&u, &sets, 1e-10) {
+            let (u, lambda) = self.polish_with_lambda(&sets, &sqrt_w);
+            match self.violation_given(&u, &sets, 1e-10, lambda, gradient_scale) {
                 None => return Some((u, sets)),
                 Some(Violation::Outside(i, b)) => sets[i] = b,
                 Some(Violation::WrongSign(i)) => sets[i] = Bound::Free,
@@ -242,18 +270,53 @@ pub fn min_norm_least_squares<const N: usize>(
     m: &SMatrix<f64, 6, N>,
     b: &SVector<f64, 6>,
 ) -> RotorVector<N> {
+    least_squares(m, b).0
+}
+
+/// Steps of iterative refinement of a least-squares solution, at most.
+const REFINEMENTS: usize = 2;
+
+/// The relative residual of the normal equations a Cholesky solution may
+/// leave; beyond it the next method (in the end the SVD) solves.
+const RESIDUAL: f64 = 1e-11;
+
+/// [`min_norm_least_squares`], and y = (M M^T)^-1 b (x = M^T y) when M has
+/// full row rank.
+fn least_squares<const N: usize>(
+    m: &SMatrix<f64, 6, N>,
+    b: &SVector<f64, 6>,
+) -> (RotorVector<N>, Option<SVector<f64, 6>>) {
     let well = |d: &[f64], scale: f64| {
         let min = d.iter().fold(f64::INFINITY, |a, v| a.min(*v));
         scale > 0.0 && min * min > 1e-12 * scale
     };
     let used: [bool; N] = std::array::from_fn(|i| m.column(i).iter().any(|v| *v != 0.0));
     let count = used.iter().filter(|u| **u).count();
+    if count == 0 {
+        // Every thrust held: nothing to solve.
+        return (RotorVector::<N>::zeros(), None);
+    }
     if count >= 6 {
         let mmt = m * m.transpose();
         let scale = mmt.diagonal().amax();
         if let Some(ch) = mmt.cholesky() {
             if well(ch.l_dirty().diagonal().as_slice(), scale) {
-                return m.transpose() * ch.solve(b);
+                // Refined, and checked: the normal equations square M's
+                // condition, and an M of rank 5 whose rounding left its
+                // Gram matrix a pivot above the test gave thrusts 1e-5 N
+                // off (seen on random walks); such an M goes on below.
+                let mut y = ch.solve(b);
+                let mut r = b - m * (m.transpose() * y);
+                for _ in 0..REFINEMENTS {
+                    if r.amax() <= 1e-15 * b.amax() {
+                        break;
+                    }
+                    y += ch.solve(&r);
+                    r = b - m * (m.transpose() * y);
+                }
+                if r.amax() <= RESIDUAL * b.amax() {
+                    return (m.transpose() * y, Some(y));
+                }
             }
         }
     }
@@ -265,16 +328,76 @@ pub fn min_norm_least_squares<const N: usize>(
         }
         if let Some(ch) = g.cholesky() {
             if well(ch.l_dirty().diagonal().as_slice(), scale) {
-                return ch.solve(&(m.transpose() * b));
+                let mtb = m.transpose() * b;
+                let mut x = ch.solve(&mtb);
+                let mut r = m.transpose() * (b - m * x);
+                for _ in 0..REFINEMENTS {
+                    if r.amax() <= 1e-15 * mtb.amax() {
+                        break;
+                    }
+                    x += ch.solve(&r);
+                    r = m.transpose() * (b - m * x);
+                }
+                if r.amax() <= RESIDUAL * mtb.amax() {
+                    return (x, None);
+                }
             }
         }
     }
-    // nalgebra's SVD wants typenum dimensions: a dynamic copy (rare path).
-    let svd = nalgebra::DMatrix::from_column_slice(6, N, m.as_slice()).svd(true, true);
+    // nalgebra's SVD wants typenum dimensions: a dynamic copy (rare path),
+    // of the used columns only and tall (M^T): the SVD of the wide 6 x N
+    // with its zero columns put 6e-4 N on them for an M of rank 5.
+    let cols: Vec<usize> = (0..N).filter(|&i| used[i]).collect();
+    let mt = nalgebra::DMatrix::from_fn(cols.len(), 6, |r, c| m[(c, cols[r])]);
+    let svd = mt.svd(true, true);
     let tol = 1e-12 * svd.singular_values.amax().max(1e-300);
     let b = nalgebra::DVector::from_column_slice(b.as_slice());
-    svd.pseudo_inverse(tol).map_or_else(
-        |_| RotorVector::<N>::zeros(),
-        |p| RotorVector::<N>::from_column_slice((p * b).as_slice()),
-    )
+    // M^T = U S V^T, so M^+ = U S^+ V^T.
+    let mut x = RotorVector::<N>::zeros();
+    if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
+        let vtb = vt * b;
+        for (k, sv) in svd.singular_values.iter().enumerate() {
+            if *sv > tol {
+                let c = vtb[k] / sv;
+                for (r, &i) in cols.iter().enumerate() {
+                    x[i] += u[(r, k)] * c;
+                }
+            }
+        }
+    }
+    (x, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An M of rank 5 with two zero columns (held thrusts): the answer is
+    /// the least-squares one (M^T (M x - b) = 0), zero on the zero columns,
+    /// and of least norm (in M's row space: x = M^T z). The SVD of the wide
+    /// matrix gave 6e-4 on a zero column here.
+    #[test]
+    fn a_rank_deficient_m_gets_the_minimum_norm_least_squares_answer() {
+        let mut m = SMatrix::<f64, 6, 8>::from_fn(|r, c| {
+            ((r * 7 + c * 3) % 11) as f64 - 5.0 + 0.1 * c as f64
+        });
+        m.column_mut(0).fill(0.0);
+        m.column_mut(3).fill(0.0);
+        let combo = m.column(1) * 0.7 - m.column(2) * 1.3 + m.column(4) * 0.2;
+        m.set_column(7, &combo);
+        let b = SVector::<f64, 6>::new(1.0, -2.0, 0.5, 3.0, -1.0, 2.0);
+        let x = min_norm_least_squares(&m, &b);
+        assert_eq!((x[0], x[3]), (0.0, 0.0));
+        let normal = m.transpose() * (m * x - b);
+        assert!(
+            normal.amax() < 1e-10 * (m.transpose() * b).amax(),
+            "{normal:?}"
+        );
+        // In the row space: x equals its projection M^T (M M^T)^+ M x.
+        let gram = nalgebra::DMatrix::from_column_slice(6, 6, (m * m.transpose()).as_slice());
+        let pinv = gram.pseudo_inverse(1e-10).expect("pseudo-inverse");
+        let mx = nalgebra::DVector::from_column_slice((m * x).as_slice());
+        let z = SVector::<f64, 6>::from_column_slice((pinv * mx).as_slice());
+        assert!((m.transpose() * z - x).amax() < 1e-10, "not of least norm");
+    }
 }

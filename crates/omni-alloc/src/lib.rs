@@ -15,6 +15,7 @@
 // `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod active_set;
 pub mod analysis;
 pub mod attitude;
 pub mod band;
@@ -160,6 +161,10 @@ pub struct Allocator<const N: usize = 8> {
     /// The active sets of the last solutions of each [`Slot`]: the next
     /// solve starts there.
     warm: [Option<[Bound; N]>; 3],
+    /// What finds the active set.
+    solver: Solver,
+    /// The last allocation's secondary objective: its centre and scales.
+    secondary: (RotorVector<N>, RotorVector<N>),
 }
 
 /// A problem solved each tick, with its own warm start: the demand on the
@@ -179,6 +184,17 @@ impl Slot {
             Slot::ChosenFull => Boxed::Full,
         }
     }
+}
+
+/// What finds the active set that the exact polish starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// The last solution's set (warm), else the primal active-set method
+    /// (cold), else Clarabel (default).
+    #[default]
+    ActiveSet,
+    /// Clarabel on every solve: the reference the tests compare with.
+    Clarabel,
 }
 
 /// Which box: the band's sides, or the full range.
@@ -261,9 +277,18 @@ impl<const N: usize> Allocator<N> {
             last_box: limits,
             qp: None,
             warm: [None; 3],
+            solver: Solver::default(),
+            secondary: (RotorVector::<N>::zeros(), RotorVector::<N>::repeat(1.0)),
         };
         a.refresh();
         a
+    }
+
+    /// Chooses what finds the active set (the answer is the same exact
+    /// optimum either way; [`Solver::Clarabel`] is the tests' reference).
+    pub fn set_solver(&mut self, solver: Solver) {
+        self.solver = solver;
+        self.warm = [None; 3];
     }
 
     /// Method in use.
@@ -282,6 +307,15 @@ impl<const N: usize> Allocator<N> {
     /// the demand as well (a crossing through the band).
     pub fn last_box(&self) -> (RotorVector<N>, RotorVector<N>) {
         self.last_box
+    }
+
+    /// The secondary objective the last allocation is exact for, as
+    /// (centre, scales), N and sqrt(N): among the thrusts u of least
+    /// weighted wrench error over [`Allocator::last_box`], the least
+    /// sum_i ((u_i - centre_i) / scale_i)^2 (without the band: centre 0,
+    /// scales 1, the least thrust).
+    pub fn last_secondary(&self) -> (RotorVector<N>, RotorVector<N>) {
+        self.secondary
     }
 
     /// Effectiveness matrix used, body FRD.
@@ -507,9 +541,11 @@ impl<const N: usize> Allocator<N> {
         let r = self.reference();
         let u = if self.band.active() {
             self.refresh_scale();
+            self.secondary = (r, self.scale);
             let v = self.pinv_scaled * (rest - self.y * r);
             v.component_mul(&self.scale) + r + self.held_thrust
         } else {
+            self.secondary = (r, RotorVector::<N>::repeat(1.0));
             self.pinv * rest + self.held_thrust + r - self.pinv * (self.y * r)
         };
         let (lo, hi) = self.sides_box;
@@ -694,8 +730,16 @@ impl<const N: usize> Allocator<N> {
             hi: &hi,
             demand,
         };
-        if let Some(start) = self.warm[slot] {
-            if let Some((u, sets)) = problem.solve_from(start, 8) {
+        if self.solver == Solver::ActiveSet {
+            if let Some(start) = self.warm[slot] {
+                if let Some((u, sets)) = problem.solve_from(start, 8) {
+                    self.warm[slot] = Some(sets);
+                    return Ok(u);
+                }
+            }
+            // Cold: the active-set method from the least thrust in the box.
+            let cold = active_set::solve(&problem, &RotorVector::<N>::zeros());
+            if let Some((u, sets)) = cold.and_then(|start| problem.solve_from(start, 64)) {
                 self.warm[slot] = Some(sets);
                 return Ok(u);
             }
@@ -720,9 +764,13 @@ impl<const N: usize> Allocator<N> {
         let pinv = omni_model::pseudo_inverse(&y_free).unwrap_or(self.pinv);
         let free = pinv * (demand - y * given) + given;
         let clipped = free.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
+        // Last, the active-set method from the clipped pseudo-inverse (with
+        // Solver::Clarabel it has not run yet; the corrections of the other
+        // starts can cycle on degenerate sides' boxes: seen on random walks).
         let starts = from_solver
             .into_iter()
-            .chain([problem.sets_of(&clipped, 1e-12), fixed_or_free(&fixed)]);
+            .chain([problem.sets_of(&clipped, 1e-12), fixed_or_free(&fixed)])
+            .chain(active_set::solve(&problem, &clipped));
         for start in starts {
             if let Some((u, sets)) = problem.solve_from(start, 64) {
                 self.warm[slot] = Some(sets);
