@@ -56,6 +56,15 @@ impl<const N: usize> Allocator<N> {
         let us = self.solve_box(&chosen, Slot::ChosenSides, &{ self.target_now })?;
         let tiny = 1e-12 * (1.0 + self.error(&RotorVector::<N>::zeros(), &chosen));
         let e = self.error(&us, &chosen);
+        let t = self.band.target(self.band.signs(), self.target_scale);
+        // The tests below without the full box's optimum where they hold
+        // whatever it is (its error is at least 0, its thrust norm too).
+        if e <= tiny && us.norm_squared() <= THRUST_RATIO * t.norm_squared() {
+            return Ok(());
+        }
+        if e > tiny && (2.0 * e).sqrt() <= self.band.hysteresis.gain {
+            return Ok(());
+        }
         let uf = self.solve_box(&chosen, Slot::ChosenFull, &RotorVector::<N>::zeros())?;
         let ef = self.error(&uf, &chosen);
         // Hysteresis: a change of side must gain, in the weighted error
@@ -63,7 +72,6 @@ impl<const N: usize> Allocator<N> {
         // the demand, in thrust: sides that need THRUST_RATIO times the
         // full box's squared thrust (internal forces the band forced) leave
         // no room to control.
-        let t = self.band.target(self.band.signs(), self.target_scale);
         let costly = us.norm_squared() > THRUST_RATIO * (uf.norm_squared() + t.norm_squared());
         if e <= tiny && !costly {
             return Ok(());
