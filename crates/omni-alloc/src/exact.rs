@@ -344,27 +344,25 @@ fn least_squares<const N: usize>(
             }
         }
     }
-    // nalgebra's SVD wants typenum dimensions: a dynamic copy (rare path),
-    // of the used columns only and tall (M^T): the SVD of the wide 6 x N
-    // with its zero columns put 6e-4 N on them for an M of rank 5.
-    let cols: Vec<usize> = (0..N).filter(|&i| used[i]).collect();
-    let mt = nalgebra::DMatrix::from_fn(cols.len(), 6, |r, c| m[(c, cols[r])]);
-    let svd = mt.svd(true, true);
-    let tol = 1e-12 * svd.singular_values.amax().max(1e-300);
-    let b = nalgebra::DVector::from_column_slice(b.as_slice());
-    // M^T = U S V^T, so M^+ = U S^+ V^T.
-    let mut x = RotorVector::<N>::zeros();
-    if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
-        let vtb = vt * b;
-        for (k, sv) in svd.singular_values.iter().enumerate() {
-            if *sv > tol {
-                let c = vtb[k] / sv;
-                for (r, &i) in cols.iter().enumerate() {
-                    x[i] += u[(r, k)] * c;
-                }
-            }
+    // Neither has full rank: x = M^T (M M^T)^+ b, the pseudo-inverse of the
+    // 6 x 6 Gram matrix from its symmetric eigen decomposition (eigenvalues
+    // below 1e-12 of the largest, singular values below 1e-6 of the
+    // largest, are its null space). Zero columns of M get exactly zero.
+    // nalgebra's SVD was tried and left: of the wide 6 x N it put 6e-4 N on
+    // a zero column, of the used columns' transpose it gave gradients of
+    // 1.5e-5 for another M of rank 5 (both from the random walks of
+    // tests/band_exactness.rs).
+    let gram = m * m.transpose();
+    let eig = nalgebra::SymmetricEigen::new(gram);
+    let tol = 1e-12 * eig.eigenvalues.amax();
+    let vtb = eig.eigenvectors.transpose() * b;
+    let mut z = SVector::<f64, 6>::zeros();
+    for k in 0..6 {
+        if eig.eigenvalues[k] > tol {
+            z += eig.eigenvectors.column(k) * (vtb[k] / eig.eigenvalues[k]);
         }
     }
+    let x = m.transpose() * z;
     (x, None)
 }
 

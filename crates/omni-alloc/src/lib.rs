@@ -148,6 +148,8 @@ pub struct Allocator<const N: usize = 8> {
     /// The demand the sides are chosen on: the demand low-passed over
     /// [`SIDES_FILTER`] allocations.
     sides_demand: Option<Wrench>,
+    /// Allocations since the sides were last weighed (see `sides`).
+    sides_age: u32,
     /// That target's part in the null space of the free rotors' Y, N.
     target_null: RotorVector<N>,
     /// The target of the sides' box now ([`Allocator::target`]), N.
@@ -266,6 +268,7 @@ impl<const N: usize> Allocator<N> {
             band: Band::new(vehicle, 0.0),
             target_scale: DEFAULT_TARGET_SCALE,
             sides_demand: None,
+            sides_age: 0,
             previous: None,
             scale: RotorVector::<N>::repeat(1.0),
             pinv_scaled: AllocationMatrix::<N>::zeros(),

@@ -13,6 +13,10 @@ use crate::{AllocError, Allocator, Slot};
 /// (a first-order filter; 0.1 s at 1 kHz).
 const SIDES_FILTER: f64 = 100.0;
 
+/// Allocations between weighings of the sides (the demand they are chosen
+/// on moves on a time scale of [`SIDES_FILTER`] allocations).
+const WEIGH_EVERY: u32 = 4;
+
 /// Sides that attain the demand are changed when they need more than this
 /// many times the squared thrust of the full box's optimum (and target).
 const THRUST_RATIO: f64 = 2.0;
@@ -45,6 +49,10 @@ impl<const N: usize> Allocator<N> {
             self.set_sides(sides);
         }
         if self.held.iter().zip(&self.failed).any(|(h, f)| *h && !*f) {
+            return Ok(());
+        }
+        self.sides_age = (self.sides_age + 1) % WEIGH_EVERY;
+        if self.sides_age != 0 {
             return Ok(());
         }
         // No rotor is held here: the held thrusts are all zero.

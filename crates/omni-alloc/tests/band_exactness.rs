@@ -6,17 +6,19 @@
 //! brute force over every active set; and the active-set solver gives the
 //! same thrusts as Clarabel, the reference, on the same walk.
 
-use omni_alloc::exact::{Bound, Problem};
+mod common;
+use common::brute_force;
+use omni_alloc::exact::Problem;
 use omni_alloc::{Allocator, Method, Solver, DEFAULT_BAND_MARGIN, DEFAULT_TARGET_SCALE};
 use omni_model::{Effectiveness, RotorVector, Vehicle, Wrench, GRAVITY};
 use proptest::prelude::*;
 
 const N: usize = 8;
 
-/// The optimum over the box by enumeration of every active set, in
-/// v = (u - centre) / scale (where the secondary objective is |v|^2):
-/// the least weighted wrench error, then the least |v|.
-fn brute_force(
+/// The optimum over the box by the brute force, in v = (u - centre) / scale
+/// (where the secondary objective is |v|^2): the least weighted wrench
+/// error, then the least |v|.
+fn optimum_about(
     y: &Effectiveness<N>,
     weights: &nalgebra::SVector<f64, 6>,
     (lo, hi): (RotorVector<N>, RotorVector<N>),
@@ -37,34 +39,7 @@ fn brute_force(
         hi: &vhi,
         demand: &shifted,
     };
-    let working: Vec<usize> = (0..N).filter(|&i| vlo[i] != vhi[i]).collect();
-    let span = (vhi - vlo).amax();
-    let f1 = |v: &RotorVector<N>| {
-        let r = ys * v - shifted;
-        0.5 * r.component_mul(&r).dot(weights)
-    };
-    let mut best: Option<(f64, f64, RotorVector<N>)> = None;
-    for code in 0..3usize.pow(working.len() as u32) {
-        let mut sets = [Bound::Fixed; N];
-        let mut c = code;
-        for &i in &working {
-            sets[i] = [Bound::Free, Bound::Lower, Bound::Upper][c % 3];
-            c /= 3;
-        }
-        let v = p.polish(&sets);
-        if (0..N).any(|i| v[i] > vhi[i] + 1e-12 * span || v[i] < vlo[i] - 1e-12 * span) {
-            continue;
-        }
-        let (f, n) = (f1(&v), v.norm_squared());
-        let better = best.as_ref().is_none_or(|(bf, bn, _)| {
-            let tol = 1e-11 * (1.0 + bf.abs());
-            f < bf - tol || (f <= bf + tol && n < *bn)
-        });
-        if better {
-            best = Some((f, n, v));
-        }
-    }
-    let v = best.expect("the clipped point is always a candidate").2;
+    let v = brute_force(&p);
     v.component_mul(&scale) + centre
 }
 
@@ -112,7 +87,7 @@ proptest! {
             // A few repeats of each demand, as ticks hold a setpoint.
             for _ in 0..3 {
                 let a = fast.allocate(&w).unwrap();
-                let expect = brute_force(v.effectiveness(), fast.weights(), fast.last_box(), &w, fast.last_secondary());
+                let expect = optimum_about(v.effectiveness(), fast.weights(), fast.last_box(), &w, fast.last_secondary());
                 let err = (a.thrust - expect).amax();
                 prop_assert!(err < 1e-6, "step {k}: off by {err:e} N: {:?} vs {:?}", a.thrust.as_slice(), expect.as_slice());
                 let b = reference.allocate(&w).unwrap();

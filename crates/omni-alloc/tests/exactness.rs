@@ -3,51 +3,16 @@
 //! (`omni_alloc::exact`), over random demands inside and far outside what the
 //! vehicle can do, with and without failed rotors.
 
-use omni_alloc::exact::{Bound, Problem};
+use omni_alloc::exact::Problem;
 use omni_alloc::{default_weights, AllocError, Allocator, Method};
-use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY};
+use omni_model::{Vehicle, Wrench, GRAVITY};
 
 /// The paper's vehicle has eight rotors.
 const N_ROTORS: usize = 8;
 use proptest::prelude::*;
 
-/// The lexicographic optimum by enumeration: every assignment of each working
-/// rotor to {free, lower, upper} gives a candidate (its polished point); among
-/// the feasible candidates the optimum has the least weighted wrench error,
-/// then the least thrust norm. Independent of the KKT logic and the solver.
-fn brute_force(p: &Problem) -> RotorVector {
-    let working: Vec<usize> = (0..N_ROTORS).filter(|&i| p.lo[i] != p.hi[i]).collect();
-    let span = (p.hi - p.lo).amax();
-    let f1 = |u: &RotorVector| {
-        let r = p.y * u - p.demand;
-        0.5 * r.component_mul(&r).dot(p.weights)
-    };
-    let mut best: Option<(f64, f64, RotorVector)> = None;
-    for code in 0..3usize.pow(working.len() as u32) {
-        let mut sets = [Bound::Fixed; N_ROTORS];
-        let mut c = code;
-        for &i in &working {
-            sets[i] = [Bound::Free, Bound::Lower, Bound::Upper][c % 3];
-            c /= 3;
-        }
-        let u = p.polish(&sets);
-        if (0..N_ROTORS).any(|i| u[i] > p.hi[i] + 1e-12 * span || u[i] < p.lo[i] - 1e-12 * span) {
-            continue;
-        }
-        let (f, n) = (f1(&u), u.norm_squared());
-        let better = match &best {
-            None => true,
-            Some((bf, bn, _)) => {
-                let tol = 1e-11 * (1.0 + bf.abs());
-                f < bf - tol || (f <= bf + tol && n < *bn)
-            }
-        };
-        if better {
-            best = Some((f, n, u));
-        }
-    }
-    best.expect("the clipped point is always a candidate").2
-}
+mod common;
+use common::brute_force;
 
 fn vehicle() -> Vehicle {
     Vehicle::paper_default()
