@@ -372,8 +372,9 @@ mod tests {
 
     /// An M of rank 5 with two zero columns (held thrusts): the answer is
     /// the least-squares one (M^T (M x - b) = 0), zero on the zero columns,
-    /// and of least norm (in M's row space: x = M^T z). The SVD of the wide
-    /// matrix gave 6e-4 on a zero column here.
+    /// and of least norm (in M's row space: x = M^T z). nalgebra's SVD of
+    /// the wide matrix, the solver before, put 6e-4 N on a zero column of
+    /// such an M.
     #[test]
     fn a_rank_deficient_m_gets_the_minimum_norm_least_squares_answer() {
         let mut m = SMatrix::<f64, 6, 8>::from_fn(|r, c| {

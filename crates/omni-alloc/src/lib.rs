@@ -6,9 +6,10 @@
 //! - [`Method::Qp`] (default): the exact lexicographic optimum of `exact`:
 //!   the demanded wrench as closely as possible in a weighted norm, then the
 //!   least thrust. The pseudo-inverse answer is returned without a solve when
-//!   it is inside the bounds (it is then the optimum); otherwise Clarabel
-//!   solves a lightly regularised QP, whose active set is then corrected and
-//!   polished to the exact optimum (KKT checked to 1e-10).
+//!   it is inside the bounds (it is then the optimum); otherwise an active
+//!   set is found (the last solution's, else a primal active-set method on
+//!   a lightly regularised QP, else Clarabel on the same QP: `solve`) and
+//!   corrected and polished to the exact optimum (KKT checked to 1e-10).
 //!
 //! Pure: no I/O, no clocks, deterministic.
 
@@ -23,12 +24,13 @@ pub mod exact;
 pub mod feasible;
 mod qp;
 mod sides;
+mod solve;
 
 use nalgebra::SVector;
 use omni_model::{AllocationMatrix, Effectiveness, RotorVector, Vehicle, Wrench};
 
 use band::Band;
-use exact::{Bound, Problem};
+use exact::Bound;
 
 /// Which allocator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -148,8 +150,6 @@ pub struct Allocator<const N: usize = 8> {
     /// The demand the sides are chosen on: the demand low-passed over
     /// [`SIDES_FILTER`] allocations.
     sides_demand: Option<Wrench>,
-    /// Allocations since the sides were last weighed (see `sides`).
-    sides_age: u32,
     /// That target's part in the null space of the free rotors' Y, N.
     target_null: RotorVector<N>,
     /// The target of the sides' box now ([`Allocator::target`]), N.
@@ -268,7 +268,6 @@ impl<const N: usize> Allocator<N> {
             band: Band::new(vehicle, 0.0),
             target_scale: DEFAULT_TARGET_SCALE,
             sides_demand: None,
-            sides_age: 0,
             previous: None,
             scale: RotorVector::<N>::repeat(1.0),
             pinv_scaled: AllocationMatrix::<N>::zeros(),
@@ -667,126 +666,4 @@ impl<const N: usize> Allocator<N> {
         let r = self.y * u - demand;
         0.5 * r.component_mul(&r).dot(&self.weights)
     }
-
-    /// The box of a problem: the full one (failed and held rotors fixed at
-    /// their thrust), or its sides' box.
-    fn box_of(&self, boxed: Boxed) -> (RotorVector<N>, RotorVector<N>) {
-        match boxed {
-            Boxed::Full => self.full,
-            Boxed::Sides => self.sides_box,
-        }
-    }
-
-    /// The exact optimum of a problem over its box: from the last active
-    /// set of that problem (warm), else from the solver's, the clipped
-    /// pseudo-inverse's, then all free.
-    fn solve_box(
-        &mut self,
-        demand: &Wrench,
-        slot: Slot,
-        about: &RotorVector<N>,
-    ) -> Result<RotorVector<N>, AllocError> {
-        // Least squares about `about`: in v = u - t it is the problem of
-        // least norm, with bounds and demand shifted.
-        let boxed = slot.boxed();
-        let t = match boxed {
-            Boxed::Sides => *about,
-            Boxed::Full => RotorVector::<N>::zeros(),
-        };
-        let (lo, hi) = self.box_of(boxed);
-        let t = RotorVector::<N>::from_fn(|i, _| if lo[i] == hi[i] { 0.0 } else { t[i] });
-        // The demand's problem weighs changes by speed (see `scale`): in
-        // v = (u - t) / scale it is again the problem of least norm.
-        let scaled = slot == Slot::Demand && self.band.active();
-        let s = if scaled {
-            self.scale
-        } else {
-            RotorVector::<N>::repeat(1.0)
-        };
-        let (lo, hi) = ((lo - t).component_div(&s), (hi - t).component_div(&s));
-        let v = self.solve_shifted(
-            &(demand - self.y * t),
-            &(lo, hi),
-            slot as usize,
-            scaled.then_some(&s),
-        )?;
-        Ok(v.component_mul(&s) + t)
-    }
-
-    /// The exact least-norm optimum over a box (see `solve_box`).
-    fn solve_shifted(
-        &mut self,
-        demand: &Wrench,
-        (lo, hi): &(RotorVector<N>, RotorVector<N>),
-        slot: usize,
-        scale: Option<&RotorVector<N>>,
-    ) -> Result<RotorVector<N>, AllocError> {
-        let (lo, hi) = (*lo, *hi);
-        let y = match scale {
-            Some(s) => Effectiveness::<N>::from_fn(|r, c| self.y[(r, c)] * s[c]),
-            None => self.y,
-        };
-        let problem = Problem {
-            y: &y,
-            weights: &self.weights,
-            lo: &lo,
-            hi: &hi,
-            demand,
-        };
-        if self.solver == Solver::ActiveSet {
-            if let Some(start) = self.warm[slot] {
-                if let Some((u, sets)) = problem.solve_from(start, 8) {
-                    self.warm[slot] = Some(sets);
-                    return Ok(u);
-                }
-            }
-            // Cold: the active-set method from the least thrust in the box.
-            let cold = active_set::solve(&problem, &RotorVector::<N>::zeros());
-            if let Some((u, sets)) = cold.and_then(|start| problem.solve_from(start, 64)) {
-                self.warm[slot] = Some(sets);
-                return Ok(u);
-            }
-        }
-        let fixed: [bool; N] = std::array::from_fn(|i| lo[i] == hi[i]);
-        let given = RotorVector::<N>::from_fn(|i, _| if fixed[i] { lo[i] } else { 0.0 });
-        let mut own;
-        let qp = match (&mut self.qp, scale) {
-            // Scaled problems change with the scales: their own QP.
-            (_, Some(_)) => {
-                own = qp::Qp::new(&y, &self.weights, &lo, &hi, &fixed)?;
-                &mut own
-            }
-            (Some(qp), None) => qp,
-            (empty, None) => empty.insert(qp::Qp::new(&y, &self.weights, &lo, &hi, &fixed)?),
-        };
-        let from_solver = qp.active_set(&(demand - y * given), &lo, &hi, &fixed).ok();
-        let mut y_free = y;
-        for i in (0..N).filter(|&i| fixed[i]) {
-            y_free.column_mut(i).fill(0.0);
-        }
-        let pinv = omni_model::pseudo_inverse(&y_free).unwrap_or(self.pinv);
-        let free = pinv * (demand - y * given) + given;
-        let clipped = free.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
-        // Last, the active-set method from the clipped pseudo-inverse (with
-        // Solver::Clarabel it has not run yet; the corrections of the other
-        // starts can cycle on degenerate sides' boxes: seen on random walks).
-        let starts = from_solver
-            .into_iter()
-            .chain([problem.sets_of(&clipped, 1e-12), fixed_or_free(&fixed)])
-            .chain(active_set::solve(&problem, &clipped));
-        for start in starts {
-            if let Some((u, sets)) = problem.solve_from(start, 64) {
-                self.warm[slot] = Some(sets);
-                return Ok(u);
-            }
-        }
-        Err(AllocError::Solver(format!(
-            "no exact optimum found for demand {:?}",
-            demand.as_slice()
-        )))
-    }
-}
-
-fn fixed_or_free<const N: usize>(fixed: &[bool; N]) -> [Bound; N] {
-    std::array::from_fn(|i| if fixed[i] { Bound::Fixed } else { Bound::Free })
 }

@@ -55,7 +55,7 @@ impl Qp {
             return Err(AllocError::Solver("every rotor has failed".into()));
         }
         let h = y.transpose() * Effectiveness::<N>::from_fn(|r, c| y[(r, c)] * weights[r]);
-        let eps = 1e-7 * h.trace() / N as f64;
+        let eps = crate::active_set::REGULARISATION * h.trace() / N as f64;
         // Dense upper triangle of P, column by column.
         let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
         for (cj, &j) in index.iter().enumerate() {

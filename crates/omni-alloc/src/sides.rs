@@ -13,10 +13,6 @@ use crate::{AllocError, Allocator, Slot};
 /// (a first-order filter; 0.1 s at 1 kHz).
 const SIDES_FILTER: f64 = 100.0;
 
-/// Allocations between weighings of the sides (the demand they are chosen
-/// on moves on a time scale of [`SIDES_FILTER`] allocations).
-const WEIGH_EVERY: u32 = 4;
-
 /// Sides that attain the demand are changed when they need more than this
 /// many times the squared thrust of the full box's optimum (and target).
 const THRUST_RATIO: f64 = 2.0;
@@ -51,10 +47,6 @@ impl<const N: usize> Allocator<N> {
         if self.held.iter().zip(&self.failed).any(|(h, f)| *h && !*f) {
             return Ok(());
         }
-        self.sides_age = (self.sides_age + 1) % WEIGH_EVERY;
-        if self.sides_age != 0 {
-            return Ok(());
-        }
         // No rotor is held here: the held thrusts are all zero.
         let (lo, hi) = self.sides_box;
         let u = self.pinv * chosen + self.target_null;
@@ -65,8 +57,8 @@ impl<const N: usize> Allocator<N> {
         let tiny = 1e-12 * (1.0 + self.error(&RotorVector::<N>::zeros(), &chosen));
         let e = self.error(&us, &chosen);
         let t = self.band.target(self.band.signs(), self.target_scale);
-        // The tests below without the full box's optimum where they hold
-        // whatever it is (its error is at least 0, its thrust norm too).
+        // Decided without the full box's optimum where it cannot change the
+        // decision below (its error and its thrust norm are at least 0).
         if e <= tiny && us.norm_squared() <= THRUST_RATIO * t.norm_squared() {
             return Ok(());
         }

@@ -8,7 +8,7 @@
 
 mod common;
 use common::brute_force;
-use omni_alloc::exact::Problem;
+use omni_alloc::exact::{Problem, Violation};
 use omni_alloc::{Allocator, Method, Solver, DEFAULT_BAND_MARGIN, DEFAULT_TARGET_SCALE};
 use omni_model::{Effectiveness, RotorVector, Vehicle, Wrench, GRAVITY};
 use proptest::prelude::*;
@@ -17,14 +17,17 @@ const N: usize = 8;
 
 /// The optimum over the box by the brute force, in v = (u - centre) / scale
 /// (where the secondary objective is |v|^2): the least weighted wrench
-/// error, then the least |v|.
+/// error, then the least |v|; and the first KKT condition `answer` fails
+/// there (the brute force polishes as the solver does: the KKT check, its
+/// gradients taken afresh, is what sees a polish that is off).
 fn optimum_about(
     y: &Effectiveness<N>,
     weights: &nalgebra::SVector<f64, 6>,
     (lo, hi): (RotorVector<N>, RotorVector<N>),
     demand: &Wrench,
     (centre, scale): (RotorVector<N>, RotorVector<N>),
-) -> RotorVector<N> {
+    answer: &RotorVector<N>,
+) -> (RotorVector<N>, Option<Violation>) {
     let centre = RotorVector::<N>::from_fn(|i, _| if lo[i] == hi[i] { 0.0 } else { centre[i] });
     let ys = Effectiveness::<N>::from_fn(|r, c| y[(r, c)] * scale[c]);
     let (vlo, vhi) = (
@@ -40,7 +43,9 @@ fn optimum_about(
         demand: &shifted,
     };
     let v = brute_force(&p);
-    v.component_mul(&scale) + centre
+    let mine = (answer - centre).component_div(&scale);
+    let kkt = p.violation(&mine, &p.sets_of(&mine, 1e-9), 1e-8);
+    (v.component_mul(&scale) + centre, kkt)
 }
 
 /// An allocator as the flight controller sets it: the band kept clear.
@@ -87,9 +92,10 @@ proptest! {
             // A few repeats of each demand, as ticks hold a setpoint.
             for _ in 0..3 {
                 let a = fast.allocate(&w).unwrap();
-                let expect = optimum_about(v.effectiveness(), fast.weights(), fast.last_box(), &w, fast.last_secondary());
+                let (expect, kkt) = optimum_about(v.effectiveness(), fast.weights(), fast.last_box(), &w, fast.last_secondary(), &a.thrust);
                 let err = (a.thrust - expect).amax();
                 prop_assert!(err < 1e-6, "step {k}: off by {err:e} N: {:?} vs {:?}", a.thrust.as_slice(), expect.as_slice());
+                prop_assert_eq!(kkt, None, "step {}: KKT", k);
                 let b = reference.allocate(&w).unwrap();
                 let (ca, sa) = fast.last_secondary();
                 let (cb, sb) = reference.last_secondary();
