@@ -13,6 +13,7 @@ decimal that round-trips its f64).
 
 import filecmp
 import math
+import threading
 import time
 
 import omnigcs
@@ -145,6 +146,41 @@ def test_recorded_client_inputs_replay_bit_identically_at_any_speed(tmp_path):
     assert rows(out) == lines, "a live client changed a replay"
 
 
+def test_a_tcp_session_with_clients_coming_and_going_replays_bit_identically(tmp_path):
+    """Over a TCP server: the pilot's connection, a second client that
+    connects and drops mid-flight, a third that takes its link and sends a
+    mode change: the recording holds each connection's opening, and the
+    replay equals the live flight."""
+    rec, live = tmp_path / "tcp.rec", tmp_path / "tcp.csv"
+    with Sitl("--duration", 7, "--record", rec, "--out", live, speed=1, tcp=True, links=0) as s:
+        pilot = s.connect("tcp", timeout=5.0, verbose=False)
+        others = []
+
+        def visitors():
+            time.sleep(1.5)
+            others.append(s.connect("tcp", timeout=5.0, verbose=False, source=(254, 190)))
+            time.sleep(1.0)
+            others[0].close()
+            time.sleep(0.5)
+            third = s.connect("tcp", timeout=5.0, verbose=False, source=(253, 190))
+            others.append(third)
+            # Hold (AUTO.LOITER) after the pilot's offboard start: the vehicle stops moving north.
+            time.sleep(2.0)
+            third.m.set_mode("LOITER")
+
+        thread = threading.Thread(target=visitors, daemon=True)
+        thread.start()
+        fly_live(pilot)
+        thread.join(timeout=10)
+        assert s.wait(30) == 0, s.stderr
+        err = s.stderr
+    assert err.count("connected") == 3 and "link 1: TCP" in err, err
+    lines = rows(live)
+    out = tmp_path / "tcp-replay.csv"
+    sitl_run("--replay", rec, "--duration", 7, "--out", out, speed=math.inf)
+    assert rows(out) == lines
+
+
 def test_a_signed_session_replays_bit_identically(tmp_path):
     """Replayed frames are verified against the clock they were recorded
     at, so a signed session replays as it flew (and so would one recorded
@@ -169,7 +205,7 @@ def test_a_signed_session_replays_bit_identically(tmp_path):
 
 def test_a_cut_recording_is_refused_with_its_place(tmp_path):
     rec = tmp_path / "cut.rec"
-    rec.write_bytes(bytes(30))  # one empty record (19 bytes) and 11 of the next
+    rec.write_bytes(b"OMNIREC\x02" + bytes(30))  # one empty record (21 bytes) and 9 of the next
     res = omnigcs.sitl.run("run", "--no-default-links", "--replay", rec, "--duration", 1)
     assert res.returncode != 0
-    assert "byte 19" in res.stderr and "cut short" in res.stderr, res.stderr
+    assert "byte 29" in res.stderr and "cut short" in res.stderr, res.stderr

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
+use firmware_sim::run::net::url::{self, LinkUrl};
 use firmware_sim::scenario::{self, Scenario};
 use omni_alloc::{Allocator, Method, Weights};
 use omni_control::params::Params;
@@ -23,9 +24,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Start the SITL: MAVLink 2 over UDP, like PX4 SITL (GCS link to
-    /// 127.0.0.1:14550, API link to 127.0.0.1:14540; each replies to whoever
-    /// talks to it).
+    /// Start the SITL: MAVLink 2 over UDP, like PX4 SITL (GCS link from
+    /// port 18570 to 127.0.0.1:14550, API link from 14580 to 127.0.0.1:14540;
+    /// each replies to whoever talks to it), and over TCP with --link.
     Run(RunArgs),
     /// Run a scenario headless (no network, as fast as possible) and write a CSV.
     Sim {
@@ -117,9 +118,16 @@ struct RunArgs {
     /// Simulation time per wall time (1: real time).
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
-    /// Another link, `udp://HOST:PORT` (where it sends until someone talks to it).
+    /// Another link: `udp://HOST:PORT` (sends there until someone talks to
+    /// it), `udpin://HOST:PORT` (listens there), `tcp://HOST:PORT` (connects
+    /// there), `tcpin://HOST:PORT` (serves TCP there, each client a link).
     #[arg(long = "link", value_name = "URL")]
     links: Vec<String>,
+    /// PX4 SITL's instance number: system id I + 1, GCS link from port
+    /// 18570 + I to 14550, API link from 14580 + I to 14540 + I (14549 from
+    /// instance 10 on).
+    #[arg(long, value_name = "I")]
+    instance: Option<u32>,
     /// Only the --link links, not the default GCS and API ones.
     #[arg(long)]
     no_default_links: bool,
@@ -177,17 +185,19 @@ fn six_numbers(s: &str) -> Result<[f64; 6], String> {
         .map_err(|v: Vec<f64>| format!("expected 6 comma-separated numbers, got {}", v.len()))
 }
 
-/// `udp://HOST:PORT`, `udpout:HOST:PORT` or `HOST:PORT`.
-fn link_address(url: &str) -> anyhow::Result<std::net::SocketAddr> {
-    use std::net::ToSocketAddrs;
-    let rest = url
-        .strip_prefix("udp://")
-        .or_else(|| url.strip_prefix("udpout:"))
-        .unwrap_or(url);
-    rest.to_socket_addrs()
-        .ok()
-        .and_then(|mut a| a.next())
-        .with_context(|| format!("--link `{url}`: expected udp://HOST:PORT"))
+/// The links of a run: PX4's two of the instance (unless
+/// --no-default-links), then every --link.
+fn link_urls(a: &RunArgs) -> anyhow::Result<Vec<LinkUrl>> {
+    let mut urls = Vec::new();
+    if !a.no_default_links {
+        urls.extend(url::px4_links(a.instance.unwrap_or(0))?);
+    } else if let Some(i) = a.instance {
+        url::px4_links(i)?; // the same range check
+    }
+    for l in &a.links {
+        urls.push(LinkUrl::parse(l).map_err(|e| anyhow::anyhow!("--link {e}"))?);
+    }
+    Ok(urls)
 }
 
 /// The vehicle file given, or the embedded default's.
@@ -316,14 +326,7 @@ fn run_sitl(a: RunArgs) -> anyhow::Result<()> {
 }
 
 fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()> {
-    let mut addrs = Vec::new();
-    if !a.no_default_links {
-        addrs.push(link_address("udp://127.0.0.1:14550")?);
-        addrs.push(link_address("udp://127.0.0.1:14540")?);
-    }
-    for l in &a.links {
-        addrs.push(link_address(l)?);
-    }
+    let urls = link_urls(&a)?;
     let flown = match &a.scenario {
         Some(path) => Scenario::<N>::from_file(path)?,
         None => Scenario::idle(file.vehicle::<N>()?, Params::default(), u64::MAX),
@@ -331,7 +334,8 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
     firmware_sim::run::run(firmware_sim::run::RunConfig {
         scenario: flown,
         speed: a.speed,
-        links: addrs,
+        links: urls,
+        instance: a.instance,
         tlog: a.tlog,
         duration: a.duration,
         params: a.params,

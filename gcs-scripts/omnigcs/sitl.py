@@ -46,28 +46,39 @@ def run(*args, timeout=60):
 
 class Sitl:
     """A running `omni-sitl run --no-default-links` with `links` UDP links
-    on free ports (`ports`), at `speed`, with `extra` arguments after them.
+    on free ports (`ports`), and with `tcp` a TCP server (`tcpin://`) on a
+    free port (`tcp_port`), at `speed`, with `extra` arguments after them.
     Its stderr is kept (`stderr`); stop() or the end of a `with` block ends
     it and closes the Links made by connect()."""
 
-    def __init__(self, *extra, speed=1.0, links=1):
+    def __init__(self, *extra, speed=1.0, links=1, tcp=False):
         self.speed = speed
         self.ports = [free_port() for _ in range(links)]
+        self.tcp_port = free_port(tcp=True) if tcp else None
         self.links = []
         self._stderr = tempfile.TemporaryFile()
         argv = [str(binary()), "run", "--no-default-links"]
         for port in self.ports:
             argv += ["--link", f"udp://127.0.0.1:{port}"]
+        if tcp:
+            argv += ["--link", f"tcpin://127.0.0.1:{self.tcp_port}"]
         argv += ["--speed", str(speed), *map(str, extra)]
         self.proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=self._stderr, cwd=REPO)
 
     def url(self, k=0):
-        """The pymavlink connection string of link k."""
+        """The pymavlink connection string of UDP link k."""
         return f"udpin:127.0.0.1:{self.ports[k]}"
 
+    def tcp_url(self):
+        """The pymavlink (and MAVProxy) connection string of the TCP server."""
+        if self.tcp_port is None:
+            raise GcsError("this SITL serves no TCP (start it with tcp=True)")
+        return f"tcp:127.0.0.1:{self.tcp_port}"
+
     def connect(self, k=0, **kw):
-        """omnigcs.connect to link k, at this SITL's speed."""
-        link = connect(self.url(k), speed=self.speed, **kw)
+        """omnigcs.connect to UDP link k (k = "tcp": a new client of the TCP server), at this SITL's speed."""
+        url = self.tcp_url() if k == "tcp" else self.url(k)
+        link = connect(url, speed=self.speed, **kw)
         self.links.append(link)
         return link
 

@@ -5,7 +5,7 @@
 use mavlink::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 
-use crate::identity::{COMPONENT_ID, SYSTEM_ID};
+use crate::identity::{Identity, COMPONENT_ID};
 use crate::signing::{self, Signer, Verdict};
 
 /// Frames handled per datagram; the rest of a packed datagram is dropped.
@@ -62,7 +62,7 @@ pub struct Cut {
 
 /// Cuts a datagram into frames: junk, bad CRCs and unknown ids skipped; with
 /// a signer, frames that are not authentic are dropped unless they only read.
-pub fn cut(datagram: &[u8], signer: Option<&mut Signer>, unix_us: u64) -> Cut {
+pub fn cut(datagram: &[u8], id: Identity, signer: Option<&mut Signer>, unix_us: u64) -> Cut {
     let mut out = Cut::default();
     let mut signer = signer;
     let mut reader = mavlink::peek_reader::PeekReader::new(datagram);
@@ -76,7 +76,7 @@ pub fn cut(datagram: &[u8], signer: Option<&mut Signer>, unix_us: u64) -> Cut {
             out.other += 1;
             break;
         }
-        if raw.system_id() == SYSTEM_ID && raw.component_id() == COMPONENT_ID {
+        if id.is_us(raw.system_id(), raw.component_id()) {
             // Our own frames reflected back (signed by us, so they would
             // verify): never a command, never a sign of a live link.
             out.other += 1;
@@ -118,12 +118,13 @@ pub fn cut(datagram: &[u8], signer: Option<&mut Signer>, unix_us: u64) -> Cut {
 /// when a signer is given (timestamp from `unix_us`, the wall clock).
 pub fn encode<M: Message>(
     msg: &M,
+    id: Identity,
     sequence: u8,
     signer: Option<&mut Signer>,
     unix_us: u64,
 ) -> Vec<u8> {
     let header = MavHeader {
-        system_id: SYSTEM_ID,
+        system_id: id.system,
         component_id: COMPONENT_ID,
         sequence,
     };

@@ -3,19 +3,39 @@
 
 use omni_control::Mode;
 
-/// Our system id.
+/// The system id of instance 0 (PX4's numbering: instance `i` is `i + 1`).
 pub const SYSTEM_ID: u8 = 1;
 /// Our component id (autopilot).
 pub const COMPONENT_ID: u8 = 1;
 
-/// Whether a message addressed to (system, component) is for us (0: broadcast).
-pub fn for_us(system: u8, component: u8) -> bool {
-    (system == SYSTEM_ID || system == 0) && (component == COMPONENT_ID || component == 0)
+/// Who we are: our system id (MAV_SYS_ID at start), component 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Identity {
+    /// Our system id, 1..=255.
+    pub system: u8,
 }
 
-/// Whether a message addressed to a system is for us (0: broadcast).
-pub fn for_our_system(system: u8) -> bool {
-    system == SYSTEM_ID || system == 0
+impl Default for Identity {
+    fn default() -> Self {
+        Identity { system: SYSTEM_ID }
+    }
+}
+
+impl Identity {
+    /// Whether a message addressed to (system, component) is for us (0: broadcast).
+    pub fn for_us(self, system: u8, component: u8) -> bool {
+        self.for_our_system(system) && (component == COMPONENT_ID || component == 0)
+    }
+
+    /// Whether a message addressed to a system is for us (0: broadcast).
+    pub fn for_our_system(self, system: u8) -> bool {
+        system == self.system || system == 0
+    }
+
+    /// Whether a frame's sender is us (our own frame reflected back).
+    pub fn is_us(self, system: u8, component: u8) -> bool {
+        system == self.system && component == COMPONENT_ID
+    }
 }
 
 /// PX4's custom mode for a mode: main << 16 | sub << 24.
@@ -70,8 +90,12 @@ mod tests {
 
     #[test]
     fn broadcast_and_our_ids_are_for_us() {
-        assert!(for_us(1, 1) && for_us(0, 0) && for_us(1, 0) && for_us(0, 1));
-        assert!(!for_us(2, 1) && !for_us(1, 190));
-        assert!(for_our_system(0) && for_our_system(1) && !for_our_system(7));
+        let id = Identity::default();
+        assert!(id.for_us(1, 1) && id.for_us(0, 0) && id.for_us(1, 0) && id.for_us(0, 1));
+        assert!(!id.for_us(2, 1) && !id.for_us(1, 190));
+        assert!(id.for_our_system(0) && id.for_our_system(1) && !id.for_our_system(7));
+        let third = Identity { system: 3 };
+        assert!(third.for_us(3, 1) && third.for_us(0, 1) && !third.for_us(1, 1));
+        assert!(third.is_us(3, 1) && !third.is_us(1, 1) && !third.is_us(3, 190));
     }
 }

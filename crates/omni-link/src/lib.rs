@@ -33,7 +33,7 @@ use mavlink::MavHeader;
 use omni_control::{Command, FlightController};
 
 pub use framing::FRAMES_PER_DATAGRAM;
-pub use identity::{custom_mode, mode_from_px4, COMPONENT_ID, SYSTEM_ID};
+pub use identity::{custom_mode, mode_from_px4, Identity, COMPONENT_ID, SYSTEM_ID};
 pub use offboard::thrust_body;
 pub use param::param_value;
 pub use snapshot::{Snapshot, Vitals};
@@ -41,7 +41,6 @@ pub use text::{command_ack, events, statustext};
 
 use commands::Cmd;
 use framing::Piece;
-use identity::{for_our_system, for_us};
 use signing::Signer;
 use unparsed::Answer;
 pub use unparsed::RawAck;
@@ -126,6 +125,8 @@ impl Default for LinkState {
 
 /// The MAVLink side of the autopilot, for all links.
 pub struct Gateway {
+    /// Our system id.
+    id: Identity,
     links: Vec<LinkState>,
     signer: Option<Signer>,
     requests: Vec<Request>,
@@ -143,6 +144,7 @@ impl Gateway {
     /// A gateway for `links` links, each with the default streams.
     pub fn new(links: usize) -> Gateway {
         Gateway {
+            id: Identity::default(),
             links: vec![LinkState::default(); links],
             signer: None,
             requests: Vec::new(),
@@ -152,6 +154,40 @@ impl Gateway {
             mission: mission::MissionLink::default(),
             logs: None,
         }
+    }
+
+    /// Speaks as system `system` (PX4's instance `i` is `i + 1`); 0 is
+    /// broadcast, not an id, and is refused.
+    pub fn set_system(&mut self, system: u8) -> Result<(), String> {
+        if system == 0 {
+            return Err("system id 0 is broadcast, not an id".into());
+        }
+        self.id = Identity { system };
+        Ok(())
+    }
+
+    /// Our identity on MAVLink.
+    pub fn identity(&self) -> Identity {
+        self.id
+    }
+
+    /// How many links there are.
+    pub fn link_count(&self) -> usize {
+        self.links.len()
+    }
+
+    /// At least `count` links: new ones with the default streams.
+    pub fn ensure_links(&mut self, count: usize) {
+        if self.links.len() < count {
+            self.links.resize(count, LinkState::default());
+        }
+    }
+
+    /// A link (re)opened for a new peer (a TCP client): its state as new
+    /// (the default streams, sequence 0, no transfer under way).
+    pub fn reset_link(&mut self, link: usize) {
+        self.ensure_links(link + 1);
+        self.links[link] = LinkState::default();
     }
 
     /// Makes `link` a viewer feed: it streams what PX4 sends its 3-D
@@ -198,7 +234,7 @@ impl Gateway {
         };
         let sequence = state.sequence;
         state.sequence = state.sequence.wrapping_add(1);
-        framing::encode(msg, sequence, self.signer.as_mut(), unix_us)
+        framing::encode(msg, self.id, sequence, self.signer.as_mut(), unix_us)
     }
 
     /// Handles one received datagram: every valid MAVLink 2 frame in it
@@ -216,7 +252,7 @@ impl Gateway {
         if link >= self.links.len() {
             return out;
         }
-        let cut = framing::cut(datagram, self.signer.as_mut(), unix_us);
+        let cut = framing::cut(datagram, self.id, self.signer.as_mut(), unix_us);
         self.dropped_frames += cut.other;
         for piece in cut.pieces {
             match piece {
@@ -241,7 +277,7 @@ impl Gateway {
                 Piece::Unparsed(id, payload, from) => {
                     out.authentic = true;
                     fc.command(Command::LinkAlive);
-                    match unparsed::answer(id, &payload, from) {
+                    match unparsed::answer(self.id, id, &payload, from) {
                         Answer::Ack(ack) => out.frames.push(self.encode(link, &ack, unix_us)),
                         Answer::Text(why) => {
                             let state = &mut self.links[link];
@@ -274,7 +310,7 @@ impl Gateway {
         use MavMessage as M;
         let t = v.t;
         match msg {
-            M::COMMAND_LONG(c) if for_us(c.target_system, c.target_component) => {
+            M::COMMAND_LONG(c) if self.id.for_us(c.target_system, c.target_component) => {
                 let p = [
                     c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
                 ];
@@ -287,7 +323,7 @@ impl Gateway {
                 };
                 self.command(link, &cmd, fc, v)
             }
-            M::COMMAND_INT(c) if for_us(c.target_system, c.target_component) => {
+            M::COMMAND_INT(c) if self.id.for_us(c.target_system, c.target_component) => {
                 let p = [
                     c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
                 ];
@@ -300,10 +336,10 @@ impl Gateway {
                 };
                 self.command(link, &cmd, fc, v)
             }
-            M::SET_MODE(m) if for_our_system(m.target_system) => {
+            M::SET_MODE(m) if self.id.for_our_system(m.target_system) => {
                 set_mode(m.base_mode as u8, m.custom_mode, fc)
             }
-            M::PARAM_REQUEST_LIST(m) if for_us(m.target_system, m.target_component) => {
+            M::PARAM_REQUEST_LIST(m) if self.id.for_us(m.target_system, m.target_component) => {
                 self.links[link].params.start();
                 vec![]
             }
@@ -324,13 +360,13 @@ impl Gateway {
             | M::LOG_REQUEST_END(LOG_REQUEST_END_DATA {
                 target_system: s,
                 target_component: c,
-            }) if for_us(*s, *c) => {
+            }) if self.id.for_us(*s, *c) => {
                 if let Some(request) = logs::request(msg) {
                     self.requests.push(Request::Log { link, request });
                 }
                 vec![]
             }
-            M::MANUAL_CONTROL(m) if for_our_system(m.target) => {
+            M::MANUAL_CONTROL(m) if self.id.for_our_system(m.target) => {
                 use omni_control::{Command, CommandResult as R};
                 let why = match manual::sticks(m).map(|s| fc.command(Command::Sticks(s))) {
                     Ok(R::Accepted) => return vec![],
@@ -338,31 +374,39 @@ impl Gateway {
                 };
                 self.offboard.refuse(t, "manual control", &why)
             }
-            M::FILE_TRANSFER_PROTOCOL(m) if for_us(m.target_system, m.target_component) => {
+            M::FILE_TRANSFER_PROTOCOL(m) if self.id.for_us(m.target_system, m.target_component) => {
                 let to = (from.system_id, from.component_id);
                 let logs = self.logs.as_deref();
                 self.links[link].ftp.handle(m, to, fc.params(), logs)
             }
-            M::PARAM_REQUEST_READ(m) if for_us(m.target_system, m.target_component) => {
+            M::PARAM_REQUEST_READ(m) if self.id.for_us(m.target_system, m.target_component) => {
                 param::read(m, fc.params())
             }
             M::PARAM_SET(m)
-                if for_us(m.target_system, m.target_component) && param::is_hash_set(m) =>
+                if self.id.for_us(m.target_system, m.target_component) && param::is_hash_set(m) =>
             {
                 self.links[link].params.stop();
                 vec![]
             }
-            M::PARAM_SET(m) if for_us(m.target_system, m.target_component) => param::set(m, fc),
-            M::SET_POSITION_TARGET_LOCAL_NED(m) if for_us(m.target_system, m.target_component) => {
+            M::PARAM_SET(m) if self.id.for_us(m.target_system, m.target_component) => {
+                param::set(m, fc)
+            }
+            M::SET_POSITION_TARGET_LOCAL_NED(m)
+                if self.id.for_us(m.target_system, m.target_component) =>
+            {
                 self.offboard.local(m, fc, t)
             }
-            M::SET_POSITION_TARGET_GLOBAL_INT(m) if for_us(m.target_system, m.target_component) => {
+            M::SET_POSITION_TARGET_GLOBAL_INT(m)
+                if self.id.for_us(m.target_system, m.target_component) =>
+            {
                 self.offboard.global(m, fc, t)
             }
-            M::SET_ATTITUDE_TARGET(m) if for_us(m.target_system, m.target_component) => {
+            M::SET_ATTITUDE_TARGET(m) if self.id.for_us(m.target_system, m.target_component) => {
                 self.offboard.attitude(m, payload, fc, t)
             }
-            M::SET_ACTUATOR_CONTROL_TARGET(m) if for_us(m.target_system, m.target_component) => {
+            M::SET_ACTUATOR_CONTROL_TARGET(m)
+                if self.id.for_us(m.target_system, m.target_component) =>
+            {
                 self.offboard.actuator_control(m, fc, t)
             }
             _ => self.dispatch_mission(link, from, msg, fc, v),
@@ -381,25 +425,25 @@ impl Gateway {
         use MavMessage as M;
         let m = &mut self.mission;
         match msg {
-            M::MISSION_COUNT(c) if for_us(c.target_system, c.target_component) => {
+            M::MISSION_COUNT(c) if self.id.for_us(c.target_system, c.target_component) => {
                 m.count(link, from.into(), (c.count, c.mission_type), fc, v.t)
             }
-            M::MISSION_ITEM_INT(it) if for_us(it.target_system, it.target_component) => {
+            M::MISSION_ITEM_INT(it) if self.id.for_us(it.target_system, it.target_component) => {
                 m.item(link, it, fc)
             }
-            M::MISSION_REQUEST_LIST(r) if for_us(r.target_system, r.target_component) => {
+            M::MISSION_REQUEST_LIST(r) if self.id.for_us(r.target_system, r.target_component) => {
                 m.list(from, r.mission_type)
             }
-            M::MISSION_REQUEST_INT(r) if for_us(r.target_system, r.target_component) => {
+            M::MISSION_REQUEST_INT(r) if self.id.for_us(r.target_system, r.target_component) => {
                 m.get_int(r.seq, from, r.mission_type)
             }
-            M::MISSION_REQUEST(r) if for_us(r.target_system, r.target_component) => {
+            M::MISSION_REQUEST(r) if self.id.for_us(r.target_system, r.target_component) => {
                 m.get_float(r.seq, from, r.mission_type)
             }
-            M::MISSION_CLEAR_ALL(c) if for_us(c.target_system, c.target_component) => {
+            M::MISSION_CLEAR_ALL(c) if self.id.for_us(c.target_system, c.target_component) => {
                 m.clear(from.into(), c.mission_type, fc)
             }
-            M::MISSION_SET_CURRENT(s) if for_our_system(s.target_system) => {
+            M::MISSION_SET_CURRENT(s) if self.id.for_our_system(s.target_system) => {
                 m.set_current(s.seq, fc)
             }
             M::PING(p) if p.target_system == 0 && p.target_component == 0 => {

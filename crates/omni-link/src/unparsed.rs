@@ -12,7 +12,7 @@ use mavlink::common::*;
 use mavlink::error::ParserError;
 use mavlink::{MavlinkVersion, Message, MessageData};
 
-use crate::identity::{for_our_system, for_us};
+use crate::identity::Identity;
 
 /// At most one STATUSTEXT per link this often about unreadable targets, s.
 pub const UNREADABLE_TELL_S: f64 = 1.0;
@@ -94,12 +94,12 @@ fn padded(payload: &[u8]) -> [u8; 64] {
 }
 
 /// What to answer to message `id` with this payload from `from`.
-pub fn answer(id: u32, payload: &[u8], from: (u8, u8)) -> Answer {
+pub fn answer(us: Identity, id: u32, payload: &[u8], from: (u8, u8)) -> Answer {
     let p = padded(payload);
     // COMMAND_LONG, COMMAND_INT: command at 28, targets at 30, 31; the
     // position targets: type_mask at 48, targets at 50, 51, frame at 52;
     // SET_ATTITUDE_TARGET: targets at 36, 37, type_mask at 38.
-    let to_us = |at: usize| for_us(p[at], p[at + 1]);
+    let to_us = |at: usize| us.for_us(p[at], p[at + 1]);
     match id {
         COMMAND_LONG_DATA::ID | COMMAND_INT_DATA::ID if to_us(30) => Answer::Ack(RawAck {
             command: u16::from_le_bytes([p[28], p[29]]),
@@ -122,7 +122,7 @@ pub fn answer(id: u32, payload: &[u8], from: (u8, u8)) -> Answer {
             Answer::Text(format!("attitude target refused: type_mask {unknown:#04x}"))
         }
         // SET_MODE: custom_mode at 0, target_system at 4, base_mode at 5.
-        SET_MODE_DATA::ID if for_our_system(p[4]) => Answer::SetMode {
+        SET_MODE_DATA::ID if us.for_our_system(p[4]) => Answer::SetMode {
             base: p[5],
             custom: u32::from_le_bytes([p[0], p[1], p[2], p[3]]),
         },
@@ -139,25 +139,36 @@ mod tests {
         let mut cmd = [0u8; 33];
         cmd[28..30].copy_from_slice(&43001u16.to_le_bytes());
         cmd[30] = 1;
-        let Answer::Ack(a) = answer(COMMAND_LONG_DATA::ID, &cmd, (255, 190)) else {
+        let Answer::Ack(a) = answer(Identity::default(), COMMAND_LONG_DATA::ID, &cmd, (255, 190))
+        else {
             panic!()
         };
         assert_eq!(a.command, 43001);
         cmd[30] = 9;
         assert_eq!(
-            answer(COMMAND_LONG_DATA::ID, &cmd, (255, 190)),
+            answer(Identity::default(), COMMAND_LONG_DATA::ID, &cmd, (255, 190)),
             Answer::Nothing
         );
         let mut target = [0u8; 53];
         target[48..50].copy_from_slice(&0xf000u16.to_le_bytes());
         assert_eq!(
-            answer(SET_POSITION_TARGET_LOCAL_NED_DATA::ID, &target, (255, 190)),
+            answer(
+                Identity::default(),
+                SET_POSITION_TARGET_LOCAL_NED_DATA::ID,
+                &target,
+                (255, 190)
+            ),
             Answer::Text("position target refused: type_mask 0xf000".into())
         );
         target[48..50].copy_from_slice(&0u16.to_le_bytes());
         target[52] = 99;
         assert_eq!(
-            answer(SET_POSITION_TARGET_GLOBAL_INT_DATA::ID, &target, (255, 190)),
+            answer(
+                Identity::default(),
+                SET_POSITION_TARGET_GLOBAL_INT_DATA::ID,
+                &target,
+                (255, 190)
+            ),
             Answer::Text("position target refused: frame 99".into())
         );
     }

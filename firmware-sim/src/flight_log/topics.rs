@@ -318,7 +318,7 @@ pub fn status<const N: usize>(fc: &FlightController<N>, ts: u64, since: &Since) 
         },
         vehicle_type: VEHICLE_TYPE_ROTARY_WING,
         system_type: omni_link::streams::mav_type(N) as u8,
-        system_id: omni_link::SYSTEM_ID,
+        system_id: fc.params().get(omni_control::params::MAV_SYS_ID) as u8,
         component_id: omni_link::COMPONENT_ID,
         safety_off: true,
         power_input_valid: true,

@@ -141,9 +141,15 @@ impl LogServer {
     }
 
     fn set(&mut self, link: usize, t: Option<Transfer>) {
-        if let Some(slot) = self.transfers.get_mut(link) {
-            *slot = t;
+        if self.transfers.len() <= link {
+            self.transfers.resize_with(link + 1, || None);
         }
+        self.transfers[link] = t;
+    }
+
+    /// A link (re)opened for a new peer: no download under way on it.
+    pub fn reset_link(&mut self, link: usize) {
+        self.set(link, None);
     }
 
     /// A download of `count` bytes of log `id` from `ofs`; nothing there

@@ -1,15 +1,16 @@
 //! `omni-sitl run`: the SITL on the network. It flies a scenario (by default
 //! [`Scenario::idle`]: resting, waiting for commands) through the same core
 //! tick as `omni-sitl sim`, with a shell around it that owns the network
-//! and the clock: before each tick it reads the links ([`links`]), so what
-//! a client sent takes effect at that tick boundary; after it, it sends
-//! what is due and sleeps until the tick's wall-clock deadline ([`pacer`]).
-//! No threads, no async runtime. Inputs can be recorded with their ticks and
+//! and the clock: before each tick it drains the links' queues ([`net`]:
+//! the sockets themselves are read and written by tokio tasks on a thread of
+//! their own), so what a client sent takes effect at that tick boundary;
+//! after it, it sends what is due and sleeps until the tick's wall-clock
+//! deadline ([`pacer`]). The core stays on this thread, synchronous. Inputs can be recorded with their ticks and
 //! replayed ([`recorder`]), which gives the same trajectory bit for bit; the
 //! parameter file is the [`param_store`]'s.
 
-pub mod links;
 pub mod log_server;
+pub mod net;
 pub mod pacer;
 pub mod param_store;
 pub mod recorder;
@@ -22,16 +23,17 @@ use std::cell::Cell;
 use std::rc::Rc;
 
 use mavlink::common::{MavCmd, MavMessage, MavResult};
+use omni_control::params::MAV_SYS_ID;
 use omni_control::Event as FcEvent;
 use omni_link::{Gateway, Request, Vitals};
 use omni_sim::Tick;
 
 use crate::flight_log::{FlightLog, Logged};
 use crate::scenario::{self, Row, Scenario, Shell};
-use links::{Links, RoundRobin};
+use net::{Io, LinkUrl, Recv, RoundRobin};
 use pacer::Pacer;
 use param_store::ParamStore;
-use recorder::{Input, Sink};
+use recorder::{Input, Kind, Sink};
 
 /// The link whose traffic `--tlog` records (the first: the GCS link by default).
 const TLOG_LINK: usize = 0;
@@ -41,8 +43,10 @@ pub struct RunConfig<const N: usize = 8> {
     pub scenario: Scenario<N>,
     /// Simulation time per wall time; infinite: as fast as possible.
     pub speed: f64,
-    /// Where each link sends until someone talks to it.
-    pub links: Vec<SocketAddr>,
+    /// The links (URLs), in the order of their numbers.
+    pub links: Vec<LinkUrl>,
+    /// PX4's instance number: the system id is this + 1 (None: MAV_SYS_ID's, 1 by default).
+    pub instance: Option<u32>,
     /// Telemetry log of every message sent and received.
     pub tlog: Option<PathBuf>,
     /// Stop after this much simulation time, s.
@@ -59,12 +63,9 @@ pub struct RunConfig<const N: usize = 8> {
     pub replay: Option<PathBuf>,
     /// The flight as a ULog file (PX4's topics).
     pub ulog: Option<PathBuf>,
-    /// Feed PX4's 3-D viewer (Hawkeye) at 127.0.0.1:[`HAWKEYE_PORT`].
+    /// Feed PX4's 3-D viewer (Hawkeye) at 127.0.0.1:[`net::url::hawkeye_port`] of the instance.
     pub hawkeye: bool,
 }
-
-/// The port on 127.0.0.1 where PX4 sends its 3-D viewer's feed (instance 0).
-pub const HAWKEYE_PORT: u16 = 19410;
 
 fn unix_us() -> u64 {
     SystemTime::now()
@@ -74,7 +75,7 @@ fn unix_us() -> u64 {
 
 /// The network shell around the core tick.
 struct Net {
-    links: Links,
+    io: Io,
     reading: RoundRobin,
     gw: Gateway,
     dt: f64,
@@ -89,8 +90,6 @@ struct Net {
     /// Told to each link's first peer.
     boot_warnings: Vec<String>,
     step: u64,
-    /// Receive buffer (kept between ticks: no allocation per tick).
-    buf: Vec<u8>,
     /// Set to end the run before the next tick (the trajectory's write failed).
     stop: Rc<Cell<bool>>,
     /// When the plant's state turned non-finite, s.
@@ -135,7 +134,7 @@ impl Net {
         if link == TLOG_LINK {
             recorder::tlog_write(&mut self.tlog, now, bytes);
         }
-        self.links.send(link, bytes, to);
+        self.io.send(link, bytes, to);
     }
 
     /// One datagram from `from` (None: replayed) on a link.
@@ -150,23 +149,13 @@ impl Net {
         if link == TLOG_LINK {
             recorder::tlog_write(&mut self.tlog, self::unix_us(), bytes);
         }
-        if let Some(w) = self.record.as_mut() {
-            let rec = Input {
-                step: self.step,
-                unix_us,
-                link: link as u8,
-                bytes: bytes.to_vec(),
-            };
-            let mut bytes = Vec::with_capacity(rec.bytes.len() + 19);
-            let _ = recorder::write_input(&mut bytes, &rec); // into memory
-            w.write_all(&bytes);
-        }
+        self.record_input(link, Kind::Bytes, bytes, unix_us);
         let v = self.vitals(tick, self.step as f64 * self.dt);
         let got = self
             .gw
             .ingest(link, bytes, unix_us, tick.controller_mut(), &v);
         let first = match from.filter(|_| got.authentic) {
-            Some(from) => self.links.heard(link, from),
+            Some(from) => self.io.heard(link, from),
             None => false,
         };
         for r in &got.replies {
@@ -176,13 +165,74 @@ impl Net {
             self.send_frame(link, f, from, self::unix_us());
         }
         if first {
-            for w in self.boot_warnings.clone() {
-                for m in omni_link::statustext(true, &w) {
-                    self.send(link, &m, from);
+            self.tell_boot_warnings(link, from);
+        }
+        self.serve_requests(from, tick);
+    }
+
+    /// One input into the recording (if one is made).
+    fn record_input(&mut self, link: usize, kind: Kind, bytes: &[u8], unix_us: u64) {
+        if let Some(w) = self.record.as_mut() {
+            let rec = Input {
+                step: self.step,
+                unix_us,
+                vehicle: 0,
+                link: link as u8,
+                kind,
+                bytes: bytes.to_vec(),
+            };
+            let mut bytes = Vec::with_capacity(rec.bytes.len() + 21);
+            let _ = recorder::write_input(&mut bytes, &rec); // into memory
+            w.write_all(&bytes);
+        }
+    }
+
+    /// What was wrong at start (a corrupt parameter file), to a new peer.
+    fn tell_boot_warnings(&mut self, link: usize, to: Option<SocketAddr>) {
+        for w in self.boot_warnings.clone() {
+            for m in omni_link::statustext(true, &w) {
+                self.send(link, &m, to);
+            }
+        }
+    }
+
+    /// A link starts afresh for a new peer (a TCP connection).
+    fn link_opened(&mut self, link: usize) {
+        self.gw.reset_link(link);
+        self.logs.reset_link(link);
+    }
+
+    /// The TCP connections that opened before this tick (a replay refuses live ones).
+    fn accept(&mut self) {
+        for (k, peer, url) in self.io.accept(!self.replaying) {
+            eprintln!(
+                "omni-sitl: t = {:.3} s: link {k}: TCP {peer} connected (link URL {url})",
+                self.step as f64 * self.dt
+            );
+            self.link_opened(k);
+            self.record_input(k, Kind::Opened, &[], unix_us());
+            self.tell_boot_warnings(k, None);
+        }
+    }
+
+    /// This tick's input from the links' queues, round robin.
+    fn read_links<const N: usize>(
+        &mut self,
+        until: Option<std::time::Instant>,
+        tick: &mut Tick<N>,
+    ) {
+        self.reading.start(self.io.len(), !self.replaying, until);
+        while let Some(k) = self.reading.next_link() {
+            match self.io.recv(k) {
+                Recv::Got(d) => self.input(k, &d.bytes, unix_us(), Some(d.from), tick),
+                Recv::Empty => self.reading.close(k),
+                Recv::Closed(peer) => {
+                    let t = self.step as f64 * self.dt;
+                    eprintln!("omni-sitl: t = {t:.3} s: link {k}: TCP {peer} closed");
+                    self.reading.close(k);
                 }
             }
         }
-        self.serve_requests(from, tick);
     }
 
     /// What the gateway asked of the shell: a rotor of the plant, the file.
@@ -217,7 +267,10 @@ impl Net {
         let v = self.vitals(tick, steps as f64 * self.dt);
         let mut events = omni_link::events(said);
         events.extend(self.gw.broadcast(tick.controller()));
-        for k in 0..self.links.len() {
+        for k in 0..self.io.len() {
+            if !self.io.reachable(k) {
+                continue;
+            }
             let due = self.gw.periodic(k, tick.controller(), &v);
             let told = if self.feed == Some(k) {
                 &[][..]
@@ -256,21 +309,18 @@ impl<const N: usize> Shell<N> for Net {
         }
         let until = self.pacer.begin();
         while let Some(i) = self.replay.next_if(|i| i.step <= step) {
-            self.input(usize::from(i.link), &i.bytes, i.unix_us, None, tick);
-        }
-        // A replay takes its input from the recording alone.
-        self.reading.start(self.links.len(), !self.replaying, until);
-        let mut buf = std::mem::take(&mut self.buf);
-        while let Some(k) = self.reading.next_link() {
-            match self.links.recv(k, &mut buf) {
-                Ok((n, from)) => self.input(k, &buf[..n], unix_us(), Some(from), tick),
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => self.reading.close(k),
-                // Another error (say an ICMP report of an absent peer)
-                // skips this datagram, not the link's input.
-                Err(_) => {}
+            let k = usize::from(i.link);
+            match i.kind {
+                Kind::Opened => self.link_opened(k),
+                Kind::Bytes => {
+                    self.gw.ensure_links(k + 1);
+                    self.input(k, &i.bytes, i.unix_us, None, tick);
+                }
             }
         }
-        self.buf = buf;
+        // A replay takes its input from the recording alone.
+        self.accept();
+        self.read_links(until, tick);
         true
     }
 
@@ -284,7 +334,7 @@ impl<const N: usize> Shell<N> for Net {
         if let Some(late) = self.pacer.end(steps) {
             let text = format!("host stalled {late:.2} s: pacing re-anchored");
             eprintln!("omni-sitl: t = {:.3} s: {text}", steps as f64 * self.dt);
-            for k in 0..self.links.len() {
+            for k in 0..self.io.len() {
                 for m in omni_link::statustext(true, &text) {
                     self.send(k, &m, None);
                 }
@@ -299,7 +349,7 @@ impl<const N: usize> Shell<N> for Net {
     fn diverged(&mut self, t: f64) {
         self.diverged = Some(t);
         let text = omni_link::statustext(true, "simulation diverged: SITL stopped");
-        for k in 0..self.links.len() {
+        for k in 0..self.io.len() {
             for m in &text {
                 self.send(k, m, None);
             }
@@ -319,26 +369,26 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     }
     let mut scenario = cfg.scenario;
     let replaying = cfg.replay.is_some();
-    let (params, warning) = ParamStore::open(cfg.params, &mut scenario.params, replaying);
+    let (params, warning) = ParamStore::open(cfg.params.clone(), &mut scenario.params, replaying);
+    if let Some(i) = cfg.instance {
+        scenario
+            .params
+            .set(MAV_SYS_ID, i as i32 + 1)
+            .map_err(|e| anyhow::anyhow!("--instance {i}: {e}"))?;
+    }
     let dt = scenario.plant.dt;
-    let mut addrs = cfg.links.clone();
-    let feed = cfg.hawkeye.then(|| {
-        addrs.push(SocketAddr::from(([127, 0, 0, 1], HAWKEYE_PORT)));
-        addrs.len() - 1
-    });
-    let mut gw = Gateway::new(addrs.len());
-    if let Some(k) = feed {
-        gw.feed(k);
-    }
-    if let Some(k) = &cfg.signing_key {
-        gw.require_signing(omni_link::signing::read_key(k)?);
-        eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
-    }
+    let made = Identified {
+        links: &cfg.links,
+        instance: cfg.instance,
+        hawkeye: cfg.hawkeye,
+        signing_key: &cfg.signing_key,
+    };
+    let (gw, io, feed) = open_links(&made, &scenario.params)?;
     let folder = cfg.ulog.as_deref().map(log_server::LogFolder::of);
+    let mut gw = gw;
     if let Some(f) = &folder {
         gw.serve_logs(Box::new(f.clone()));
     }
-    let links = Links::open(&addrs)?;
     let replay = match &cfg.replay {
         Some(p) => recorder::read_inputs(p)?,
         None => Vec::new(),
@@ -348,24 +398,24 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
         w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
     }
     let stop = Rc::new(Cell::new(false));
+    let links = io.len();
     let mut net = Net {
-        links,
+        io,
         reading: RoundRobin::default(),
         gw,
         dt,
         stop_at: cfg.duration.map(|d| (d / dt).round() as u64),
         pacer: Pacer::new(cfg.speed, dt),
         tlog: recorder::create(&cfg.tlog)?,
-        record: recorder::create(&cfg.record)?,
+        record: recorder::create_record(&cfg.record)?,
         replay: replay.into_iter().peekable(),
         replaying,
         params,
         boot_warnings: warning.into_iter().collect(),
         step: 0,
-        buf: vec![0u8; 65536],
         stop: stop.clone(),
         diverged: None,
-        logs: log_server::LogServer::new(folder, addrs.len()),
+        logs: log_server::LogServer::new(folder, links),
         feed,
     };
     let mut write_row = |row: &Row<N>| {
@@ -416,6 +466,50 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What the links and the gateway are made of.
+struct Identified<'a> {
+    links: &'a [LinkUrl],
+    instance: Option<u32>,
+    hawkeye: bool,
+    signing_key: &'a Option<PathBuf>,
+}
+
+/// The gateway (our system id, signing, the viewer feed) and the links
+/// opened; the feed's link.
+fn open_links(
+    cfg: &Identified,
+    params: &omni_control::params::Params,
+) -> anyhow::Result<(Gateway, Io, Option<usize>)> {
+    let mut urls = cfg.links.to_vec();
+    if cfg.hawkeye {
+        let port = net::url::hawkeye_port(cfg.instance.unwrap_or(0));
+        let peer = SocketAddr::from(([127, 0, 0, 1], port));
+        urls.push(LinkUrl::Udp { peer, bind: None });
+    }
+    let (io, slots) = Io::start(&urls)?;
+    let mut gw = Gateway::new(io.len());
+    let system = params.get(MAV_SYS_ID);
+    let id = u8::try_from(system).unwrap_or(0);
+    gw.set_system(id)
+        .map_err(|e| anyhow::anyhow!("MAV_SYS_ID {system}: {e}"))?;
+    let feed = cfg
+        .hawkeye
+        .then(|| slots.last().copied().flatten())
+        .flatten();
+    if let Some(k) = feed {
+        gw.feed(k);
+    }
+    if let Some(k) = &cfg.signing_key {
+        gw.require_signing(omni_link::signing::read_key(k)?);
+        eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
+    }
+    eprintln!(
+        "omni-sitl: MAVLink system {id}, component {}",
+        omni_link::COMPONENT_ID
+    );
+    Ok((gw, io, feed))
+}
+
 /// The loop's figures on stderr (paced runs).
 fn summary<const N: usize>(net: &Net, tick: &Tick<N>) {
     if !net.pacer.paced() {
@@ -424,7 +518,7 @@ fn summary<const N: usize>(net: &Net, tick: &Tick<N>) {
     let t = net.pacer.timing();
     let ticks = (tick.time() / net.dt).round() as u64;
     eprintln!(
-        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} host stalls ({:.2} s); frames dropped: {} for signing, {} other",
+        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} host stalls ({:.2} s); frames dropped: {} for signing, {} other, {} in full queues",
         t.overruns,
         t.longest * 1e3,
         t.late,
@@ -432,6 +526,7 @@ fn summary<const N: usize>(net: &Net, tick: &Tick<N>) {
         t.stalls,
         t.stalled,
         net.gw.dropped(),
-        net.gw.dropped_frames()
+        net.gw.dropped_frames(),
+        net.io.dropped()
     );
 }

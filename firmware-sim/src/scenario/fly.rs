@@ -310,63 +310,118 @@ impl<const N: usize> Log<'_, N> {
 /// due, the stage's streamed setpoint, the shell's inputs; then the tick
 /// (open-loop wrench stages bypass the controller's output); then the
 /// shell. Returns the vehicle at the end.
-pub fn fly<const N: usize>(
-    scenario: &Scenario<N>,
-    sink: Option<&mut dyn FnMut(&Row<N>)>,
+pub fn fly<'a, const N: usize>(
+    scenario: &'a Scenario<N>,
+    sink: Option<&'a mut dyn FnMut(&Row<N>)>,
     shell: &mut impl Shell<N>,
 ) -> Tick<N> {
-    let s = scenario;
-    let mut tick = match Tick::new(&s.vehicle, s.plant, s.initial, s.sensors, s.params.clone()) {
-        Ok(t) => t,
-        Err(e) => unreachable!("validated at load: {e}"),
-    };
-    let mut log = Log {
-        sink,
-        frame: s.frame,
-        unwrap: Unwrap([0.0; 3]),
-    };
-    log.unwrap = Unwrap(log.euler(&s.initial.attitude));
-    let mut disturbance = ExternalWrench::default();
-    let mut events = s.events.iter().peekable();
-    let mut step: u64 = 0;
-    for stage in &s.stages {
-        let d = begin(stage, s, &mut tick, shell);
-        apply(tick.plant_mut(), &disturbance, &d);
-        if step == 0 {
-            log.row(tick.plant(), log.unwrap.0, &d);
-        }
-        let end = step.saturating_add(stage.steps);
-        while step < end {
-            while let Some(e) = events.next_if(|e| e.step <= step) {
-                match e.kind {
-                    EventKind::Disturbance(w) => disturbance = w,
-                    EventKind::RotorFailure(i) => tick.set_rotor_failed(i, true),
-                    EventKind::RotorRepair(i) => tick.set_rotor_failed(i, false),
-                }
-                apply(tick.plant_mut(), &disturbance, &d);
-            }
-            if let Some(sp) = d.stream {
-                tick.controller_mut().command(Command::Offboard(sp));
-            }
-            if !shell.before(step, &mut tick) {
-                return tick;
-            }
-            tick.step(d.open_loop.as_ref());
-            let st = tick.plant().state();
-            // NaN and infinities reach position, velocity and rates within
-            // the step; their sum is finite only if each of them is.
-            if !(st.position.sum() + st.velocity.sum() + st.rates.sum()).is_finite() {
-                shell.diverged(tick.time());
-                return tick;
-            }
-            let said = tick.take_events();
-            shell.after(&tick, &said);
-            step += 1;
-            let due = step.is_multiple_of(s.log_every) || step == end;
-            log.stepped(tick.plant(), due, &d);
+    let mut flight = Flight::new(scenario, sink);
+    while flight.step(shell) {}
+    flight.tick
+}
+
+/// A scenario in flight, one tick at a time ([`Flight::step`]), so that
+/// several vehicles can fly on one clock: [`fly`] is one of them alone.
+pub struct Flight<'a, const N: usize> {
+    s: &'a Scenario<N>,
+    /// The simulated vehicle.
+    pub tick: Tick<N>,
+    log: Log<'a, N>,
+    disturbance: ExternalWrench,
+    /// Index of the next event.
+    event: usize,
+    step: u64,
+    /// The stage under way (its index, its drive, its last step), if begun.
+    stage: Option<(usize, Drive<N>, u64)>,
+}
+
+impl<'a, const N: usize> Flight<'a, N> {
+    /// The scenario at its start (nothing flown yet).
+    pub fn new(scenario: &'a Scenario<N>, sink: Option<&'a mut dyn FnMut(&Row<N>)>) -> Self {
+        let s = scenario;
+        let tick = match Tick::new(&s.vehicle, s.plant, s.initial, s.sensors, s.params.clone()) {
+            Ok(t) => t,
+            Err(e) => unreachable!("validated at load: {e}"),
+        };
+        let mut log = Log {
+            sink,
+            frame: s.frame,
+            unwrap: Unwrap([0.0; 3]),
+        };
+        log.unwrap = Unwrap(log.euler(&s.initial.attitude));
+        Flight {
+            s,
+            tick,
+            log,
+            disturbance: ExternalWrench::default(),
+            event: 0,
+            step: 0,
+            stage: None,
         }
     }
-    tick
+
+    /// The stage that flies the next tick (begun when its turn comes), or
+    /// None when the scenario is over.
+    fn stage(&mut self, shell: &mut impl Shell<N>) -> Option<Drive<N>> {
+        loop {
+            let next = match self.stage {
+                Some((_, d, end)) if self.step < end => return Some(d),
+                Some((k, _, _)) => k + 1,
+                None => 0,
+            };
+            let stage = self.s.stages.get(next)?;
+            let d = begin(stage, self.s, &mut self.tick, shell);
+            apply(self.tick.plant_mut(), &self.disturbance, &d);
+            if self.step == 0 {
+                self.log.row(self.tick.plant(), self.log.unwrap.0, &d);
+            }
+            self.stage = Some((next, d, self.step.saturating_add(stage.steps)));
+        }
+    }
+
+    /// One tick: false when the flight is over (the scenario's end, the
+    /// shell ended it, or the state turned non-finite).
+    pub fn step(&mut self, shell: &mut impl Shell<N>) -> bool {
+        let Some(d) = self.stage(shell) else {
+            return false;
+        };
+        let tick = &mut self.tick;
+        while let Some(e) = self
+            .s
+            .events
+            .get(self.event)
+            .filter(|e| e.step <= self.step)
+        {
+            self.event += 1;
+            match e.kind {
+                EventKind::Disturbance(w) => self.disturbance = w,
+                EventKind::RotorFailure(i) => tick.set_rotor_failed(i, true),
+                EventKind::RotorRepair(i) => tick.set_rotor_failed(i, false),
+            }
+            apply(tick.plant_mut(), &self.disturbance, &d);
+        }
+        if let Some(sp) = d.stream {
+            tick.controller_mut().command(Command::Offboard(sp));
+        }
+        if !shell.before(self.step, tick) {
+            return false;
+        }
+        tick.step(d.open_loop.as_ref());
+        let st = tick.plant().state();
+        // NaN and infinities reach position, velocity and rates within
+        // the step; their sum is finite only if each of them is.
+        if !(st.position.sum() + st.velocity.sum() + st.rates.sum()).is_finite() {
+            shell.diverged(tick.time());
+            return false;
+        }
+        let said = tick.take_events();
+        shell.after(tick, &said);
+        self.step += 1;
+        let end = self.stage.map_or(0, |(_, _, end)| end);
+        let due = self.step.is_multiple_of(self.s.log_every) || self.step == end;
+        self.log.stepped(self.tick.plant(), due, &d);
+        true
+    }
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ use omni_plant::{ExternalWrench, PlantConfig, State};
 use serde::Deserialize;
 
 pub use file::rotor_count;
-pub use fly::{csv_header, fly, run, run_until, Headless, Outcome, Row, Shell};
+pub use fly::{csv_header, fly, run, run_until, Flight, Headless, Outcome, Row, Shell};
 
 /// How an open-loop wrench stage acts on the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]

@@ -104,7 +104,7 @@ parameters! {
     SYS_AUTOCONFIG: i32 = 0, [0, 0], "", "airframe reset at boot: none (no airframe scripts here)";
     SYS_HITL: i32 = 0, [0, 0], "", "hardware in the loop: no (software in the loop)";
     SYS_HAS_MAG: i32 = 0, [0, 0], "", "magnetometers required: none simulated (the heading comes from the attitude fix)";
-    MAV_SYS_ID: i32 = 1, [1, 1], "", "MAVLink system id";
+    MAV_SYS_ID: i32 = 1, [1, 254], "", "MAVLink system id, read at start (as PX4 after a reboot); `run --instance I` sets I + 1";
     COM_RC_IN_MODE: i32 = 1, [1, 1], "", "stick input: 1 MAVLink joystick only (there is no RC receiver)";
     CAL_ACC0_ID: i32 = 1310988, [1310988, 1310988], "", "device id of the simulated accelerometer (PX4 SITL's): nothing to calibrate";
     CAL_GYRO0_ID: i32 = 1310988, [1310988, 1310988], "", "device id of the simulated gyroscope (PX4 SITL's): nothing to calibrate";

@@ -13,9 +13,8 @@
 //! sequence number is the request's plus one, addressed to its sender.
 
 use mavlink::common::*;
-use omni_control::params::{ParamType, Params};
+use omni_control::params::{ParamType, Params, MAV_SYS_ID};
 
-use crate::identity::SYSTEM_ID;
 use crate::param::crc32_part;
 
 /// Bytes of data a payload carries.
@@ -135,15 +134,16 @@ const PARAMETERS: &str = "parameters.params";
 /// The parameters in QGroundControl's file format: vehicle id, component
 /// id, name, value, MAV_PARAM_TYPE, tab-separated.
 pub fn parameters_file(p: &Params) -> Vec<u8> {
-    let mut s = String::from(
-        "# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n",
+    let id = p.get(MAV_SYS_ID);
+    let mut s = format!(
+        "# Onboard parameters for Vehicle {id}\n#\n# Vehicle-Id Component-Id Name Value Type\n"
     );
     for (spec, value) in p.iter() {
         let (v, ty) = match spec.ty {
             ParamType::Float => (format!("{:.18}", value as f32), 9),
             ParamType::Int => (format!("{}", value as i64), 6),
         };
-        s.push_str(&format!("{SYSTEM_ID}\t1\t{}\t{v}\t{ty}\n", spec.name));
+        s.push_str(&format!("{id}\t1\t{}\t{v}\t{ty}\n", spec.name));
     }
     s.into_bytes()
 }
