@@ -48,12 +48,13 @@ def binary():
 
 @pytest.fixture
 def start_sitl(binary):
-    """start_sitl(*extra, speed=5, links=1, tcp=False): a running `omni-sitl
-    run` (omnigcs.sitl.Sitl) with `extra` arguments, stopped after the test."""
+    """start_sitl(*extra, speed=5, links=1, tcp=False, count=1): a running
+    `omni-sitl run` (omnigcs.sitl.Sitl) with `extra` arguments, stopped
+    after the test."""
     started = []
 
-    def start(*extra, speed=SPEED, links=1, tcp=False):
-        started.append(omnigcs.sitl.Sitl(*extra, speed=speed, links=links, tcp=tcp))
+    def start(*extra, speed=SPEED, links=1, tcp=False, count=1):
+        started.append(omnigcs.sitl.Sitl(*extra, speed=speed, links=links, tcp=tcp, count=count))
         return started[-1]
 
     yield start

@@ -45,9 +45,9 @@ rotor_failure = 4
 """
 
 
-def sitl_run(*args, speed, timeout=60):
-    """`omni-sitl run` on a link nobody listens to, to its end."""
-    with Sitl(*args, speed=speed) as s:
+def sitl_run(*args, speed, timeout=60, count=1):
+    """`omni-sitl run` on a link nobody listens to (each vehicle's), to its end."""
+    with Sitl(*args, speed=speed, count=count) as s:
         assert s.wait(timeout) == 0, s.stderr
 
 
@@ -179,6 +179,34 @@ def test_a_tcp_session_with_clients_coming_and_going_replays_bit_identically(tmp
     out = tmp_path / "tcp-replay.csv"
     sitl_run("--replay", rec, "--duration", 7, "--out", out, speed=math.inf)
     assert rows(out) == lines
+
+
+def test_a_fleet_session_replays_bit_identically(tmp_path):
+    """Three vehicles in one process, each commanded on its own link to its
+    own takeoff altitude at its own time: the one recording replays all
+    three trajectories bit for bit; replayed as fewer vehicles it is refused."""
+    rec, live = tmp_path / "fleet.rec", tmp_path / "fleet.csv"
+    with Sitl("--duration", 6, "--record", rec, "--out", live, speed=1, count=3) as s:
+        links = [s.connect(0, vehicle=k, timeout=5.0, verbose=False) for k in range(3)]
+        for k, link in enumerate(links):
+            link.mav.param_set_send(k + 1, 1, b"MIS_TAKEOFF_ALT", 2.5 + 0.5 * k, MAV.MAV_PARAM_TYPE_REAL32)
+            link.mav.command_long_send(k + 1, 1, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+            link.mav.command_long_send(k + 1, 1, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, float("nan"), 0, 0,
+                                       float("nan"))
+            for _ in range(25):
+                for other in links:
+                    other.poll()
+                time.sleep(0.02)
+        assert s.wait(30) == 0, s.stderr
+    flown = [rows(tmp_path / f"fleet-{k}.csv") for k in range(3)]
+    heights = [-float(f[-1].split(",")[3]) - 0.25 for f in flown]
+    assert heights[0] > 2.3 and heights[1] > heights[0] + 0.2 and heights[2] > heights[1] + 0.2, heights
+    out = tmp_path / "again.csv"
+    sitl_run("--replay", rec, "--duration", 6, "--out", out, speed=math.inf, count=3)
+    for k in range(3):
+        assert rows(tmp_path / f"again-{k}.csv") == flown[k], f"vehicle {k}'s replay differs"
+    res = omnigcs.sitl.run("run", "--no-default-links", "--replay", rec, "--duration", 1)
+    assert res.returncode != 0 and "this run has 1" in res.stderr, res.stderr
 
 
 def test_a_signed_session_replays_bit_identically(tmp_path):

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
-use firmware_sim::run::net::url::{self, LinkUrl};
+use firmware_sim::run::net::url;
+use firmware_sim::run::Member;
 use firmware_sim::scenario::{self, Scenario};
 use omni_alloc::{Allocator, Method, Weights};
 use omni_control::params::Params;
@@ -128,6 +129,11 @@ struct RunArgs {
     /// instance 10 on).
     #[arg(long, value_name = "I")]
     instance: Option<u32>,
+    /// Fly N vehicles in this process on one clock: instances I to I + N - 1
+    /// (I: --instance, 0 by default), each with its own links, parameters and
+    /// logs, 3 m apart eastwards; a --link says whose it is (`I=URL`).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    count: u32,
     /// Only the --link links, not the default GCS and API ones.
     #[arg(long)]
     no_default_links: bool,
@@ -185,20 +191,32 @@ fn six_numbers(s: &str) -> Result<[f64; 6], String> {
         .map_err(|v: Vec<f64>| format!("expected 6 comma-separated numbers, got {}", v.len()))
 }
 
-/// The links of a run: PX4's two of the instance (unless
-/// --no-default-links), then every --link.
-fn link_urls(a: &RunArgs) -> anyhow::Result<Vec<LinkUrl>> {
-    let mut urls = Vec::new();
-    if !a.no_default_links {
-        urls.extend(url::px4_links(a.instance.unwrap_or(0))?);
-    } else if let Some(i) = a.instance {
-        url::px4_links(i)?; // the same range check
+/// The vehicles of a run: its instances, their links (PX4's two of each
+/// unless --no-default-links, then every --link), their starts.
+fn members<const N: usize>(a: &RunArgs, flown: Scenario<N>) -> anyhow::Result<Vec<Member<N>>> {
+    if a.count == 0 {
+        anyhow::bail!("--count must be at least 1");
     }
-    for l in &a.links {
-        urls.push(LinkUrl::parse(l).map_err(|e| anyhow::anyhow!("--link {e}"))?);
-    }
-    Ok(urls)
+    let first = a.instance.unwrap_or(0);
+    let links = url::fleet_links(first, a.count, !a.no_default_links, &a.links)
+        .map_err(|e| anyhow::anyhow!("--link {e}"))?;
+    let fleet = a.count > 1;
+    Ok(links
+        .into_iter()
+        .zip(0u32..)
+        .map(|(links, k)| Member {
+            scenario: flown.clone(),
+            // A lone vehicle without --instance keeps MAV_SYS_ID's id.
+            instance: (fleet || a.instance.is_some()).then_some(first + k),
+            links,
+            east: FLEET_SPACING_M * f64::from(k),
+        })
+        .collect())
 }
+
+/// How far apart a fleet's vehicles start (eastwards), m: as PX4's
+/// multi-vehicle SITL spawns them.
+const FLEET_SPACING_M: f64 = 3.0;
 
 /// The vehicle file given, or the embedded default's.
 fn vehicle_file(path: &Option<PathBuf>) -> anyhow::Result<VehicleFile> {
@@ -326,16 +344,13 @@ fn run_sitl(a: RunArgs) -> anyhow::Result<()> {
 }
 
 fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()> {
-    let urls = link_urls(&a)?;
     let flown = match &a.scenario {
         Some(path) => Scenario::<N>::from_file(path)?,
         None => Scenario::idle(file.vehicle::<N>()?, Params::default(), u64::MAX),
     };
     firmware_sim::run::run(firmware_sim::run::RunConfig {
-        scenario: flown,
+        vehicles: members(&a, flown)?,
         speed: a.speed,
-        links: urls,
-        instance: a.instance,
         tlog: a.tlog,
         duration: a.duration,
         params: a.params,

@@ -48,20 +48,25 @@ class Sitl:
     """A running `omni-sitl run --no-default-links` with `links` UDP links
     on free ports (`ports`), and with `tcp` a TCP server (`tcpin://`) on a
     free port (`tcp_port`), at `speed`, with `extra` arguments after them.
+    With `count` > 1 it flies that many vehicles (`--count`, instances 0 to
+    count - 1), each with its own `links` (ports[vehicle * links + k]).
     Its stderr is kept (`stderr`); stop() or the end of a `with` block ends
     it and closes the Links made by connect()."""
 
-    def __init__(self, *extra, speed=1.0, links=1, tcp=False):
-        self.speed = speed
-        self.ports = [free_port() for _ in range(links)]
+    def __init__(self, *extra, speed=1.0, links=1, tcp=False, count=1):
+        self.speed, self.count, self.per_vehicle = speed, count, links
+        self.ports = [free_port() for _ in range(links * count)]
         self.tcp_port = free_port(tcp=True) if tcp else None
         self.links = []
         self._stderr = tempfile.TemporaryFile()
         argv = [str(binary()), "run", "--no-default-links"]
-        for port in self.ports:
-            argv += ["--link", f"udp://127.0.0.1:{port}"]
+        if count > 1:
+            argv += ["--count", str(count)]
+        for k, port in enumerate(self.ports):
+            whose = f"{k // links}=" if count > 1 else ""
+            argv += ["--link", f"{whose}udp://127.0.0.1:{port}"]
         if tcp:
-            argv += ["--link", f"tcpin://127.0.0.1:{self.tcp_port}"]
+            argv += ["--link", f"{'0=' if count > 1 else ''}tcpin://127.0.0.1:{self.tcp_port}"]
         argv += ["--speed", str(speed), *map(str, extra)]
         self.proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=self._stderr, cwd=REPO)
 
@@ -75,9 +80,13 @@ class Sitl:
             raise GcsError("this SITL serves no TCP (start it with tcp=True)")
         return f"tcp:127.0.0.1:{self.tcp_port}"
 
-    def connect(self, k=0, **kw):
-        """omnigcs.connect to UDP link k (k = "tcp": a new client of the TCP server), at this SITL's speed."""
-        url = self.tcp_url() if k == "tcp" else self.url(k)
+    def connect(self, k=0, vehicle=0, **kw):
+        """omnigcs.connect to UDP link k of `vehicle` (k = "tcp": a new client
+        of the TCP server), at this SITL's speed, addressing that vehicle
+        (system vehicle + 1)."""
+        url = self.tcp_url() if k == "tcp" else self.url(vehicle * self.per_vehicle + k)
+        if self.count > 1:
+            kw.setdefault("target", (vehicle + 1, 1))
         link = connect(url, speed=self.speed, **kw)
         self.links.append(link)
         return link

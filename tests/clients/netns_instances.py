@@ -3,10 +3,12 @@
 (`unshare -n`), so that the fixed ports clash with nothing. Watches the
 ports as a ground station (14550, shared) and as API clients (14540 + I,
 14549 from instance 10 on) do, arms one instance through its API link
-with pymavlink, flies another with MAVSDK (classic) on its own API port,
-and starts one instance twice. Prints one JSON object.
+with pymavlink, flies others with MAVSDK (classic, one System each) on
+their own API ports, and starts one instance twice. With --fleet the
+instances (consecutive) are one process (`run --count N`). Prints one JSON
+object.
 
-    unshare -n python netns_instances.py --sitl BIN [--instances 0 1 11] [--mavsdk I]
+    unshare -n python netns_instances.py --sitl BIN [--instances 0 1 11] [--mavsdk I ...] [--fleet]
 """
 
 import argparse
@@ -88,13 +90,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sitl", required=True, help="the omni-sitl binary")
     ap.add_argument("--instances", type=int, nargs="+", default=[0, 1, 11], help="instances to start")
-    ap.add_argument("--mavsdk", type=int, default=None, help="fly this instance with MAVSDK (classic)")
+    ap.add_argument("--mavsdk", type=int, nargs="*", default=[], help="fly these instances with MAVSDK (classic)")
+    ap.add_argument("--fleet", action="store_true", help="the instances are one process (--count)")
     ap.add_argument("--timeout", type=float, default=60.0, help="the MAVSDK flight's wall-time limit, s")
     args = ap.parse_args()
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    procs = [subprocess.Popen([args.sitl, "run", "--instance", str(i), "--speed", str(SPEED)],
+    runs = ([["--instance", str(args.instances[0]), "--count", str(len(args.instances))]] if args.fleet
+            else [["--instance", str(i)] for i in args.instances])
+    procs = [subprocess.Popen([args.sitl, "run", *run, "--speed", str(SPEED)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-             for i in args.instances]
+             for run in runs]
     out = {}
     try:
         conns = {"gcs": mavutil.mavlink_connection("udpin:127.0.0.1:14550", source_system=255,
@@ -117,10 +122,14 @@ def main():
         twice = subprocess.run([args.sitl, "run", "--instance", str(args.instances[0]), "--duration", "1"],
                                capture_output=True, text=True, timeout=20)
         out["twice"] = {"code": twice.returncode, "stderr": twice.stderr}
-        if args.mavsdk is not None:
-            conns.pop(f"api{args.mavsdk}").close()
-            alt = asyncio.run(asyncio.wait_for(fly_mavsdk(args.mavsdk, 50061), args.timeout))
-            out["mavsdk_altitude"] = alt
+        if args.mavsdk:
+            for i in args.mavsdk:
+                conns.pop(f"api{i}").close()
+
+            async def fly_all():
+                flights = [fly_mavsdk(i, 50061 + k) for k, i in enumerate(args.mavsdk)]
+                return await asyncio.wait_for(asyncio.gather(*flights), args.timeout)
+            out["mavsdk_altitude"] = dict(zip(map(str, args.mavsdk), asyncio.run(fly_all())))
             out["armed_after_mavsdk"] = armed(listen({"gcs": conns["gcs"]}, 1.0)["gcs"])
     finally:
         for p in procs:

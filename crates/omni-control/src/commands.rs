@@ -19,6 +19,9 @@ use CommandResult::{Accepted, Denied, TemporarilyRejected};
 impl<const N: usize> FlightController<N> {
     /// Applies a command (between steps).
     pub fn command(&mut self, cmd: Command) -> CommandResult {
+        // A parameter set earlier in this tick holds for this command too
+        // (MIS_TAKEOFF_ALT before NAV_TAKEOFF in one burst).
+        self.refresh_gains();
         match cmd {
             Command::RotorRepaired(i) => self.repair(i),
             Command::LinkAlive => {

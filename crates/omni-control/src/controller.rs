@@ -177,7 +177,8 @@ impl<const N: usize> FlightController<N> {
         self.allocate(demand::spare_the_ground(demand, &e.attitude, landing))
     }
 
-    fn refresh_gains(&mut self) {
+    /// The gains read again if a parameter changed since they were read.
+    pub(crate) fn refresh_gains(&mut self) {
         if self.gains.revision == self.params.revision() {
             return;
         }

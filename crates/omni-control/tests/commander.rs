@@ -388,6 +388,21 @@ fn a_takeoff_altitude_is_the_takeoffs_and_leaves_the_parameter_alone() {
     }
 }
 
+#[test]
+fn a_parameter_set_holds_for_a_command_in_the_same_tick() {
+    // A client's burst (PARAM_SET MIS_TAKEOFF_ALT, arm, NAV_TAKEOFF) lands
+    // in one tick: the takeoff climbs to the new altitude, not the old one.
+    let mut sim = Sim::new();
+    sim.fc().set_param("MIS_TAKEOFF_ALT", 3.5).unwrap();
+    sim.fc().command(Command::Arm { force: false });
+    let r = sim.fc().command(Command::Takeoff { altitude: None });
+    assert_eq!(r, CommandResult::Accepted);
+    sim.run(7.0, |_| {});
+    let home = sim.tick.controller().home();
+    let height = home.z - sim.position().z;
+    assert!((height - 3.5).abs() < 0.01, "climbed {height} m");
+}
+
 /// Largest horizontal speed of the reference over `seconds` of flight, m/s.
 fn top_speed(sim: &mut Sim, seconds: f64) -> f64 {
     let mut top: f64 = 0.0;

@@ -1,12 +1,15 @@
-//! `omni-sitl run`: the SITL on the network. It flies a scenario (by default
+//! `omni-sitl run`: the SITL on the network, one vehicle or a fleet on one
+//! simulation clock. Each vehicle flies a scenario (by default
 //! [`Scenario::idle`]: resting, waiting for commands) through the same core
-//! tick as `omni-sitl sim`, with a shell around it that owns the network
-//! and the clock: before each tick it drains the links' queues ([`net`]:
-//! the sockets themselves are read and written by tokio tasks on a thread of
-//! their own), so what a client sent takes effect at that tick boundary;
-//! after it, it sends what is due and sleeps until the tick's wall-clock
-//! deadline ([`pacer`]). The core stays on this thread, synchronous. Inputs can be recorded with their ticks and
-//! replayed ([`recorder`]), which gives the same trajectory bit for bit; the
+//! tick as `omni-sitl sim`, with a shell around it ([`shell::Net`], made by
+//! [`seat::Seat`]) that owns its links: before each tick it drains their
+//! queues ([`net`]: the sockets themselves are read and written by tokio
+//! tasks on a thread of their own), so what a client sent takes effect at
+//! that tick boundary; after it, it sends what is due. The loop here steps
+//! every vehicle one tick, then sleeps until the tick's wall-clock deadline
+//! ([`pacer`]). The core stays on this thread, synchronous. Inputs can be
+//! recorded with their ticks (every vehicle's in one file) and replayed
+//! ([`recorder`]), which gives the same trajectories bit for bit; the
 //! parameter file is the [`param_store`]'s.
 
 pub mod log_server;
@@ -14,39 +17,42 @@ pub mod net;
 pub mod pacer;
 pub mod param_store;
 pub mod recorder;
-
-use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::time::{SystemTime, UNIX_EPOCH};
+pub mod seat;
+pub mod shell;
 
 use std::cell::Cell;
+use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use mavlink::common::{MavCmd, MavMessage, MavResult};
-use omni_control::params::MAV_SYS_ID;
-use omni_control::Event as FcEvent;
-use omni_link::{Gateway, Request, Vitals};
 use omni_sim::Tick;
 
 use crate::flight_log::{FlightLog, Logged};
-use crate::scenario::{self, Row, Scenario, Shell};
-use net::{Io, LinkUrl, Recv, RoundRobin};
+use crate::scenario::{self, Flight, Row, Scenario};
+use net::LinkUrl;
 use pacer::Pacer;
-use param_store::ParamStore;
-use recorder::{Input, Kind, Sink};
+use recorder::{Input, Output, Sink};
+use seat::Seat;
+use shell::Net;
 
-/// The link whose traffic `--tlog` records (the first: the GCS link by default).
-const TLOG_LINK: usize = 0;
-/// What `omni-sitl run` was asked for (a vehicle of `N` rotors).
-pub struct RunConfig<const N: usize = 8> {
-    /// What is flown: a scenario, or [`Scenario::idle`].
+/// One vehicle of a run.
+pub struct Member<const N: usize = 8> {
+    /// What it flies: a scenario, or [`Scenario::idle`].
     pub scenario: Scenario<N>,
-    /// Simulation time per wall time; infinite: as fast as possible.
-    pub speed: f64,
-    /// The links (URLs), in the order of their numbers.
-    pub links: Vec<LinkUrl>,
     /// PX4's instance number: the system id is this + 1 (None: MAV_SYS_ID's, 1 by default).
     pub instance: Option<u32>,
+    /// Its links (URLs), in the order of their numbers.
+    pub links: Vec<LinkUrl>,
+    /// Its start east of the fleet's origin, m.
+    pub east: f64,
+}
+
+/// What `omni-sitl run` was asked for (vehicles of `N` rotors).
+pub struct RunConfig<const N: usize = 8> {
+    /// The vehicles, at least one; with more than one, each file below is
+    /// one per vehicle, named by [`per_vehicle`].
+    pub vehicles: Vec<Member<N>>,
+    /// Simulation time per wall time; infinite: as fast as possible.
+    pub speed: f64,
     /// Telemetry log of every message sent and received.
     pub tlog: Option<PathBuf>,
     /// Stop after this much simulation time, s.
@@ -57,7 +63,7 @@ pub struct RunConfig<const N: usize = 8> {
     pub signing_key: Option<PathBuf>,
     /// Trajectory CSV (the columns of `omni-sitl sim`).
     pub out: Option<PathBuf>,
-    /// Records every received datagram with its tick.
+    /// Records every received datagram with its tick (one file for the fleet).
     pub record: Option<PathBuf>,
     /// Replays recorded datagrams at their ticks.
     pub replay: Option<PathBuf>,
@@ -67,294 +73,63 @@ pub struct RunConfig<const N: usize = 8> {
     pub hawkeye: bool,
 }
 
-fn unix_us() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as u64)
+/// A fleet's file for the vehicle of instance `i`: `DIR/NAME-I.EXT`
+/// (`flight.csv` -> `flight-2.csv`); a single vehicle's is the path itself.
+pub fn per_vehicle(path: &Option<PathBuf>, i: u32, fleet: bool) -> Option<PathBuf> {
+    let p = path.as_ref()?;
+    if !fleet {
+        return Some(p.clone());
+    }
+    let stem = p.file_stem().map_or("".into(), |s| s.to_string_lossy());
+    let name = match p.extension() {
+        Some(e) => format!("{stem}-{i}.{}", e.to_string_lossy()),
+        None => format!("{stem}-{i}"),
+    };
+    Some(p.with_file_name(name))
 }
 
-/// The network shell around the core tick.
-struct Net {
-    io: Io,
-    reading: RoundRobin,
-    gw: Gateway,
-    dt: f64,
-    stop_at: Option<u64>,
-    pacer: Pacer,
-    tlog: Sink,
-    record: Sink,
-    replay: std::iter::Peekable<std::vec::IntoIter<Input>>,
-    /// Inputs come from a recording (live sockets are not read).
-    replaying: bool,
-    params: ParamStore,
-    /// Told to each link's first peer.
-    boot_warnings: Vec<String>,
-    step: u64,
-    /// Set to end the run before the next tick (the trajectory's write failed).
+/// A trajectory CSV that stops the run on a write error.
+struct CsvOut {
+    w: Sink,
     stop: Rc<Cell<bool>>,
-    /// When the plant's state turned non-finite, s.
-    diverged: Option<f64>,
-    /// The ULog files the log protocol serves.
-    logs: log_server::LogServer,
-    /// The viewer feed's link (it gets its streams only, no events).
-    feed: Option<usize>,
 }
 
-impl Net {
-    fn vitals<const N: usize>(&self, tick: &Tick<N>, t: f64) -> Vitals<N> {
-        let (r, b, timing) = (tick.reading(), tick.battery(), self.pacer.timing());
-        Vitals {
-            t,
-            gyro: r.imu.gyro,
-            accel: r.imu.accel,
-            esc: r.rotor_speeds,
-            voltage: b.voltage(),
-            current: b.current,
-            consumed_mah: b.used_mah,
-            remaining: b.remaining(),
-            load: timing.load,
-            overruns: timing.overruns,
-            late_ticks: timing.late,
-            longest_tick: timing.longest,
-            stalls: timing.stalls,
+impl CsvOut {
+    fn create<const N: usize>(
+        path: &Option<PathBuf>,
+        stop: Rc<Cell<bool>>,
+    ) -> anyhow::Result<CsvOut> {
+        let mut w = recorder::create(path)?;
+        if let Some(w) = w.as_mut() {
+            w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
         }
+        Ok(CsvOut { w, stop })
     }
 
-    fn send(&mut self, link: usize, msg: &MavMessage, to: Option<SocketAddr>) {
-        let now = unix_us();
-        let bytes = self.gw.encode(link, msg, now);
-        self.send_frame(link, &bytes, to, now);
-    }
-
-    /// One frame (encoded for the link) to `to`, or the link's peer.
-    fn send_frame(&mut self, link: usize, bytes: &[u8], to: Option<SocketAddr>, now: u64) {
-        // The tlog is what a ground station on the first link received and
-        // sent (every link has its own sequence numbers: all of them in
-        // one file read as 95 % loss to mavloss).
-        if link == TLOG_LINK {
-            recorder::tlog_write(&mut self.tlog, now, bytes);
-        }
-        self.io.send(link, bytes, to);
-    }
-
-    /// One datagram from `from` (None: replayed) on a link.
-    fn input<const N: usize>(
-        &mut self,
-        link: usize,
-        bytes: &[u8],
-        unix_us: u64,
-        from: Option<SocketAddr>,
-        tick: &mut Tick<N>,
-    ) {
-        if link == TLOG_LINK {
-            recorder::tlog_write(&mut self.tlog, self::unix_us(), bytes);
-        }
-        self.record_input(link, Kind::Bytes, bytes, unix_us);
-        let v = self.vitals(tick, self.step as f64 * self.dt);
-        let got = self
-            .gw
-            .ingest(link, bytes, unix_us, tick.controller_mut(), &v);
-        let first = match from.filter(|_| got.authentic) {
-            Some(from) => self.io.heard(link, from),
-            None => false,
-        };
-        for r in &got.replies {
-            self.send(link, r, from);
-        }
-        for f in &got.frames {
-            self.send_frame(link, f, from, self::unix_us());
-        }
-        if first {
-            self.tell_boot_warnings(link, from);
-        }
-        self.serve_requests(from, tick);
-    }
-
-    /// One input into the recording (if one is made).
-    fn record_input(&mut self, link: usize, kind: Kind, bytes: &[u8], unix_us: u64) {
-        if let Some(w) = self.record.as_mut() {
-            let rec = Input {
-                step: self.step,
-                unix_us,
-                vehicle: 0,
-                link: link as u8,
-                kind,
-                bytes: bytes.to_vec(),
-            };
-            let mut bytes = Vec::with_capacity(rec.bytes.len() + 21);
-            let _ = recorder::write_input(&mut bytes, &rec); // into memory
-            w.write_all(&bytes);
-        }
-    }
-
-    /// What was wrong at start (a corrupt parameter file), to a new peer.
-    fn tell_boot_warnings(&mut self, link: usize, to: Option<SocketAddr>) {
-        for w in self.boot_warnings.clone() {
-            for m in omni_link::statustext(true, &w) {
-                self.send(link, &m, to);
+    fn write<const N: usize>(&mut self, row: &Row<N>) {
+        if let Some(w) = self.w.as_mut() {
+            w.write_all(format!("{}\n", row.csv()).as_bytes());
+            if w.failed() {
+                self.stop.set(true);
             }
         }
     }
+}
 
-    /// A link starts afresh for a new peer (a TCP connection).
-    fn link_opened(&mut self, link: usize) {
-        self.gw.reset_link(link);
-        self.logs.reset_link(link);
-    }
-
-    /// The TCP connections that opened before this tick (a replay refuses live ones).
-    fn accept(&mut self) {
-        for (k, peer, url) in self.io.accept(!self.replaying) {
-            eprintln!(
-                "omni-sitl: t = {:.3} s: link {k}: TCP {peer} connected (link URL {url})",
-                self.step as f64 * self.dt
+/// Every vehicle's inputs of a recording, or why it does not fit this run.
+fn replays(path: &Path, vehicles: usize) -> anyhow::Result<Vec<Vec<Input>>> {
+    let mut out: Vec<Vec<Input>> = (0..vehicles).map(|_| Vec::new()).collect();
+    for i in recorder::read_inputs(path)? {
+        let k = usize::from(i.vehicle);
+        let Some(v) = out.get_mut(k) else {
+            anyhow::bail!(
+                "{}: inputs for vehicle {k}, and this run has {vehicles} (--count)",
+                path.display()
             );
-            self.link_opened(k);
-            self.record_input(k, Kind::Opened, &[], unix_us());
-            self.tell_boot_warnings(k, None);
-        }
+        };
+        v.push(i);
     }
-
-    /// This tick's input from the links' queues, round robin.
-    fn read_links<const N: usize>(
-        &mut self,
-        until: Option<std::time::Instant>,
-        tick: &mut Tick<N>,
-    ) {
-        self.reading.start(self.io.len(), !self.replaying, until);
-        while let Some(k) = self.reading.next_link() {
-            match self.io.recv(k) {
-                Recv::Got(d) => self.input(k, &d.bytes, unix_us(), Some(d.from), tick),
-                Recv::Empty => self.reading.close(k),
-                Recv::Closed(peer) => {
-                    let t = self.step as f64 * self.dt;
-                    eprintln!("omni-sitl: t = {t:.3} s: link {k}: TCP {peer} closed");
-                    self.reading.close(k);
-                }
-            }
-        }
-    }
-
-    /// What the gateway asked of the shell: a rotor of the plant, the file.
-    fn serve_requests<const N: usize>(&mut self, from: Option<SocketAddr>, tick: &mut Tick<N>) {
-        for req in self.gw.take_requests() {
-            match req {
-                Request::Rotor { index, failed } => {
-                    tick.plant_mut().set_rotor_failed(index, failed)
-                }
-                Request::Sensor { fix, fault } => tick.sensors_mut().set_fault(fix, fault),
-                Request::Storage { link, action, to } => {
-                    let t = self.step as f64 * self.dt;
-                    let (result, text) = self.params.serve(action, tick.controller_mut(), t);
-                    let ack = omni_link::command_ack(MavCmd::MAV_CMD_PREFLIGHT_STORAGE, result, to);
-                    self.send(link, &ack, from);
-                    let failed = result != MavResult::MAV_RESULT_ACCEPTED;
-                    for m in omni_link::statustext(failed, &text) {
-                        self.send(link, &m, from);
-                    }
-                }
-                Request::Log { link, request } => {
-                    for m in self.logs.serve(link, request, from) {
-                        self.send(link, &m, from);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Telemetry of every link after tick number `steps`.
-    fn telemetry<const N: usize>(&mut self, tick: &Tick<N>, said: &[FcEvent], steps: u64) {
-        let v = self.vitals(tick, steps as f64 * self.dt);
-        let mut events = omni_link::events(said);
-        events.extend(self.gw.broadcast(tick.controller()));
-        for k in 0..self.io.len() {
-            if !self.io.reachable(k) {
-                continue;
-            }
-            let due = self.gw.periodic(k, tick.controller(), &v);
-            let told = if self.feed == Some(k) {
-                &[][..]
-            } else {
-                &events[..]
-            };
-            for m in told.iter().chain(due.iter()) {
-                self.send(k, m, None);
-            }
-            let (data, to) = self.logs.due(k);
-            for m in &data {
-                self.send(k, m, to);
-            }
-        }
-    }
-
-    /// The logs, for flushing and checking.
-    fn logs(&mut self) -> impl Iterator<Item = &mut recorder::Output> {
-        [self.tlog.as_mut(), self.record.as_mut()]
-            .into_iter()
-            .flatten()
-    }
-
-    /// Whether the run must end before the next tick: a signal, a failed
-    /// write (of a log, or of the trajectory: `stop`).
-    fn must_stop(&mut self) -> bool {
-        self.stop.get() || crate::signals::stop_requested() || self.logs().any(|w| w.failed())
-    }
-}
-
-impl<const N: usize> Shell<N> for Net {
-    fn before(&mut self, step: u64, tick: &mut Tick<N>) -> bool {
-        self.step = step;
-        if self.stop_at.is_some_and(|s| step >= s) || self.must_stop() {
-            return false;
-        }
-        let until = self.pacer.begin();
-        while let Some(i) = self.replay.next_if(|i| i.step <= step) {
-            let k = usize::from(i.link);
-            match i.kind {
-                Kind::Opened => self.link_opened(k),
-                Kind::Bytes => {
-                    self.gw.ensure_links(k + 1);
-                    self.input(k, &i.bytes, i.unix_us, None, tick);
-                }
-            }
-        }
-        // A replay takes its input from the recording alone.
-        self.accept();
-        self.read_links(until, tick);
-        true
-    }
-
-    fn after(&mut self, tick: &Tick<N>, said: &[FcEvent]) {
-        let steps = self.step + 1;
-        self.telemetry(tick, said, steps);
-        // Flush the logs ten times a second, so that a killed SITL loses little.
-        if steps.is_multiple_of(100) {
-            self.logs().for_each(|w| w.flush());
-        }
-        if let Some(late) = self.pacer.end(steps) {
-            let text = format!("host stalled {late:.2} s: pacing re-anchored");
-            eprintln!("omni-sitl: t = {:.3} s: {text}", steps as f64 * self.dt);
-            for k in 0..self.io.len() {
-                for m in omni_link::statustext(true, &text) {
-                    self.send(k, &m, None);
-                }
-            }
-        }
-    }
-
-    fn refused(&mut self, t: f64, text: String) {
-        eprintln!("omni-sitl: t = {t:.3} s: {text}");
-    }
-
-    fn diverged(&mut self, t: f64) {
-        self.diverged = Some(t);
-        let text = omni_link::statustext(true, "simulation diverged: SITL stopped");
-        for k in 0..self.io.len() {
-            for m in &text {
-                self.send(k, m, None);
-            }
-        }
-    }
+    Ok(out)
 }
 
 /// Runs the SITL until the scenario or the duration ends (or forever).
@@ -367,166 +142,171 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
             anyhow::bail!("--duration must be a positive number of seconds, got {d}");
         }
     }
-    let mut scenario = cfg.scenario;
-    let replaying = cfg.replay.is_some();
-    let (params, warning) = ParamStore::open(cfg.params.clone(), &mut scenario.params, replaying);
-    if let Some(i) = cfg.instance {
-        scenario
-            .params
-            .set(MAV_SYS_ID, i as i32 + 1)
-            .map_err(|e| anyhow::anyhow!("--instance {i}: {e}"))?;
+    let count = cfg.vehicles.len();
+    if count == 0 || count > usize::from(u8::MAX) {
+        anyhow::bail!("a run flies 1 to 255 vehicles, not {count}");
     }
-    let dt = scenario.plant.dt;
-    let made = Identified {
-        links: &cfg.links,
-        instance: cfg.instance,
-        hawkeye: cfg.hawkeye,
-        signing_key: &cfg.signing_key,
+    let fleet = count > 1;
+    let mut replay = match &cfg.replay {
+        Some(p) => replays(p, count)?.into_iter().map(Some).collect(),
+        None => vec![None; count],
     };
-    let (gw, io, feed) = open_links(&made, &scenario.params)?;
-    let folder = cfg.ulog.as_deref().map(log_server::LogFolder::of);
-    let mut gw = gw;
-    if let Some(f) = &folder {
-        gw.serve_logs(Box::new(f.clone()));
-    }
-    let replay = match &cfg.replay {
-        Some(p) => recorder::read_inputs(p)?,
-        None => Vec::new(),
-    };
-    let mut out = recorder::create(&cfg.out)?;
-    if let Some(w) = out.as_mut() {
-        w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
-    }
     let stop = Rc::new(Cell::new(false));
-    let links = io.len();
-    let mut net = Net {
-        io,
-        reading: RoundRobin::default(),
-        gw,
-        dt,
-        stop_at: cfg.duration.map(|d| (d / dt).round() as u64),
-        pacer: Pacer::new(cfg.speed, dt),
-        tlog: recorder::create(&cfg.tlog)?,
-        record: recorder::create_record(&cfg.record)?,
-        replay: replay.into_iter().peekable(),
-        replaying,
-        params,
-        boot_warnings: warning.into_iter().collect(),
-        step: 0,
-        stop: stop.clone(),
-        diverged: None,
-        logs: log_server::LogServer::new(folder, links),
-        feed,
-    };
-    let mut write_row = |row: &Row<N>| {
-        if let Some(w) = out.as_mut() {
-            w.write_all(format!("{}\n", row.csv()).as_bytes());
-            if w.failed() {
-                stop.set(true);
-            }
-        }
-    };
-    let sink: Option<&mut dyn FnMut(&Row<N>)> = if cfg.out.is_some() {
-        Some(&mut write_row)
-    } else {
-        None
-    };
-    let mut log = cfg
-        .ulog
-        .as_deref()
-        .map(|p| FlightLog::create(p, dt))
-        .transpose()?;
-    let tick = match log.as_mut() {
-        Some(log) => {
-            let mut logged = Logged {
-                shell: &mut net,
-                log,
-            };
-            scenario::fly(&scenario, sink, &mut logged)
-        }
-        None => scenario::fly(&scenario, sink, &mut net),
+    let folder = cfg.ulog.as_deref().map(log_server::LogFolder::of);
+    let (mut scenarios, mut nets, mut csvs, mut ulogs) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (k, m) in cfg.vehicles.into_iter().enumerate() {
+        let mut scenario = m.scenario;
+        let dt = scenario.plant.dt;
+        let i = m.instance.unwrap_or(0);
+        let seat = Seat {
+            vehicle: k as u8,
+            instance: m.instance,
+            links: m.links,
+            hawkeye: cfg.hawkeye,
+            signing_key: cfg.signing_key.as_deref(),
+            params: per_vehicle(&cfg.params, i, fleet),
+            tlog: per_vehicle(&cfg.tlog, i, fleet),
+            ulog_folder: folder.clone(),
+            replay: replay[k].take(),
+            recording: cfg.record.is_some(),
+            stop_at: cfg.duration.map(|d| (d / dt).round() as u64),
+            stop: stop.clone(),
+            east: m.east,
+        };
+        nets.push(seat.open(&mut scenario.params, dt)?);
+        csvs.push(CsvOut::create::<N>(
+            &per_vehicle(&cfg.out, i, fleet),
+            stop.clone(),
+        )?);
+        let ulog = per_vehicle(&cfg.ulog, i, fleet);
+        ulogs.push(
+            ulog.as_deref()
+                .map(|p| FlightLog::create(p, dt))
+                .transpose()?,
+        );
+        scenarios.push(scenario);
+    }
+    let mut record = recorder::create_record(&cfg.record)?;
+    let dt = scenarios[0].plant.dt;
+    let mut pacer = Pacer::new(cfg.speed, dt);
+    let ticks = {
+        let has_out = cfg.out.is_some();
+        let mut sinks: Vec<_> = csvs
+            .iter_mut()
+            .map(|c| move |row: &Row<N>| c.write(row))
+            .collect();
+        let mut flights: Vec<Flight<N>> = scenarios
+            .iter()
+            .zip(sinks.iter_mut())
+            .map(|(s, f)| Flight::new(s, has_out.then_some(f as &mut dyn FnMut(&Row<N>))))
+            .collect();
+        fly_fleet(&mut flights, &mut nets, &mut ulogs, &mut pacer, &mut record);
+        flights
+            .into_iter()
+            .map(|f| f.tick)
+            .collect::<Vec<Tick<N>>>()
     };
     // Every output flushed and checked, whatever ended the run.
-    let mut written = out.as_mut().map_or(Ok(()), |w| w.finish());
-    if let Some(log) = log.as_mut() {
+    let mut written: anyhow::Result<()> = Ok(());
+    for c in &mut csvs {
+        written = written.and(c.w.as_mut().map_or(Ok(()), Output::finish));
+    }
+    for log in ulogs.iter_mut().flatten() {
         written = written.and(log.finish());
     }
-    for w in net.logs() {
+    for w in nets
+        .iter_mut()
+        .flat_map(|n| n.logs())
+        .chain(record.as_mut())
+    {
         written = written.and(w.finish());
     }
+    let t = ticks[0].time();
     if crate::signals::stop_requested() {
-        eprintln!("omni-sitl: stopped by a signal at t = {:.3} s", tick.time());
+        eprintln!("omni-sitl: stopped by a signal at t = {t:.3} s");
     }
-    summary(&net, &tick);
+    summary(&pacer, &nets, (t / dt).round() as u64);
     written?;
-    if let Some(t) = net.diverged {
-        anyhow::bail!("the simulation diverged at t = {t:.3} s (state not finite)");
+    if let Some((k, t)) = nets
+        .iter()
+        .enumerate()
+        .find_map(|(k, n)| n.diverged.map(|t| (k, t)))
+    {
+        anyhow::bail!("vehicle {k}'s simulation diverged at t = {t:.3} s (state not finite)");
     }
-
     Ok(())
 }
 
-/// What the links and the gateway are made of.
-struct Identified<'a> {
-    links: &'a [LinkUrl],
-    instance: Option<u32>,
-    hawkeye: bool,
-    signing_key: &'a Option<PathBuf>,
-}
-
-/// The gateway (our system id, signing, the viewer feed) and the links
-/// opened; the feed's link.
-fn open_links(
-    cfg: &Identified,
-    params: &omni_control::params::Params,
-) -> anyhow::Result<(Gateway, Io, Option<usize>)> {
-    let mut urls = cfg.links.to_vec();
-    if cfg.hawkeye {
-        let port = net::url::hawkeye_port(cfg.instance.unwrap_or(0));
-        let peer = SocketAddr::from(([127, 0, 0, 1], port));
-        urls.push(LinkUrl::Udp { peer, bind: None });
+/// Every vehicle one tick at a time on one clock, until one of them ends
+/// (the scenario, the duration, a signal, a failed write, divergence).
+fn fly_fleet<const N: usize>(
+    flights: &mut [Flight<N>],
+    nets: &mut [Net],
+    ulogs: &mut [Option<FlightLog>],
+    pacer: &mut Pacer,
+    record: &mut Sink,
+) {
+    let mut steps = 0u64;
+    loop {
+        let until = pacer.begin();
+        for ((flight, net), ulog) in flights
+            .iter_mut()
+            .zip(nets.iter_mut())
+            .zip(ulogs.iter_mut())
+        {
+            net.until = until;
+            net.timing = pacer.timing();
+            let going = match ulog {
+                Some(log) => flight.step(&mut Logged {
+                    shell: &mut *net,
+                    log,
+                }),
+                None => flight.step(net),
+            };
+            if !going {
+                return;
+            }
+        }
+        // The tick's inputs, vehicle by vehicle, into the one recording.
+        for net in nets.iter_mut() {
+            if let (Some(w), Some(buf)) = (record.as_mut(), net.record.as_mut()) {
+                w.write_all(buf);
+                buf.clear();
+            }
+        }
+        steps += 1;
+        if steps.is_multiple_of(100) {
+            record.iter_mut().for_each(Output::flush);
+        }
+        if record.as_ref().is_some_and(Output::failed) {
+            return;
+        }
+        if let Some(late) = pacer.end(steps) {
+            let text = format!("host stalled {late:.2} s: pacing re-anchored");
+            eprintln!("omni-sitl: t = {:.3} s: {text}", steps as f64 * pacer.dt());
+            nets.iter_mut().for_each(|n| n.tell_all(&text));
+        }
     }
-    let (io, slots) = Io::start(&urls)?;
-    let mut gw = Gateway::new(io.len());
-    let system = params.get(MAV_SYS_ID);
-    let id = u8::try_from(system).unwrap_or(0);
-    gw.set_system(id)
-        .map_err(|e| anyhow::anyhow!("MAV_SYS_ID {system}: {e}"))?;
-    let feed = cfg
-        .hawkeye
-        .then(|| slots.last().copied().flatten())
-        .flatten();
-    if let Some(k) = feed {
-        gw.feed(k);
-    }
-    if let Some(k) = &cfg.signing_key {
-        gw.require_signing(omni_link::signing::read_key(k)?);
-        eprintln!("omni-sitl: MAVLink 2 signing required for anything that changes state");
-    }
-    eprintln!(
-        "omni-sitl: MAVLink system {id}, component {}",
-        omni_link::COMPONENT_ID
-    );
-    Ok((gw, io, feed))
 }
 
 /// The loop's figures on stderr (paced runs).
-fn summary<const N: usize>(net: &Net, tick: &Tick<N>) {
-    if !net.pacer.paced() {
+fn summary(pacer: &Pacer, nets: &[Net], ticks: u64) {
+    if !pacer.paced() {
         return;
     }
-    let t = net.pacer.timing();
-    let ticks = (tick.time() / net.dt).round() as u64;
+    let t = pacer.timing();
     eprintln!(
-        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} host stalls ({:.2} s); frames dropped: {} for signing, {} other, {} in full queues",
+        "omni-sitl: {ticks} ticks; {} overran (longest {:.3} ms); {} ended late (worst {:.3} ms); {} host stalls ({:.2} s)",
         t.overruns,
         t.longest * 1e3,
         t.late,
         t.worst * 1e3,
         t.stalls,
         t.stalled,
-        net.gw.dropped(),
-        net.gw.dropped_frames(),
-        net.io.dropped()
     );
+    for (k, n) in nets.iter().enumerate() {
+        let (signing, other, queues) = n.dropped();
+        eprintln!("omni-sitl: vehicle {k}: frames dropped: {signing} for signing, {other} other, {queues} in full queues");
+    }
 }

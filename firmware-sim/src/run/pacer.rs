@@ -61,6 +61,11 @@ impl Pacer {
         }
     }
 
+    /// The simulation step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
     /// Whether wall time paces the run.
     pub fn paced(&self) -> bool {
         self.speed.is_finite()

@@ -35,6 +35,12 @@ pub enum UrlError {
     /// An instance out of PX4's range.
     #[error("instance {0}: PX4's numbering gives instances 0 to 253 (system ids 1 to 254)")]
     Instance(u32),
+    /// A fleet's link that does not say whose it is.
+    #[error("`{0}`: in a fleet a link says whose it is: I=URL, I the vehicle's instance")]
+    Whose(String),
+    /// A link for an instance the run does not have.
+    #[error("`{0}`: no instance {1} in this run (instances {2} to {3})")]
+    NoInstance(String, u32, u32, u32),
 }
 
 impl LinkUrl {
@@ -98,6 +104,42 @@ pub fn px4_links(instance: u32) -> Result<[LinkUrl; 2], UrlError> {
             bind: local(14580 + i),
         },
     ])
+}
+
+/// Each vehicle's links, for instances `first .. first + count`: PX4's of
+/// its instance (if `defaults`), then each of `given` that is its own
+/// (`I=URL`: instance I's; a bare URL: the only vehicle's, refused in a fleet).
+pub fn fleet_links(
+    first: u32,
+    count: u32,
+    defaults: bool,
+    given: &[String],
+) -> Result<Vec<Vec<LinkUrl>>, UrlError> {
+    let last = first.saturating_add(count.saturating_sub(1));
+    px4_links(last)?;
+    let mut out = Vec::new();
+    for i in first..=last {
+        out.push(if defaults {
+            px4_links(i)?.to_vec()
+        } else {
+            Vec::new()
+        });
+    }
+    for g in given {
+        let (whose, url) = match g.split_once('=') {
+            Some((i, url)) if !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()) => {
+                let i: u32 = i.parse().map_err(|_| UrlError::Whose(g.clone()))?;
+                (i, url)
+            }
+            _ if count == 1 => (first, g.as_str()),
+            _ => return Err(UrlError::Whose(g.clone())),
+        };
+        let Some(k) = whose.checked_sub(first).filter(|k| *k < count) else {
+            return Err(UrlError::NoInstance(g.clone(), whose, first, last));
+        };
+        out[k as usize].push(LinkUrl::parse(url)?);
+    }
+    Ok(out)
 }
 
 /// The port PX4 sends its 3-D viewer's (Hawkeye's) feed to for instance `i`.
@@ -173,6 +215,43 @@ mod tests {
             assert!(!(14580..14834).contains(&peer.port()));
         }
         assert_eq!(px4_links(254), Err(UrlError::Instance(254)));
+    }
+
+    #[test]
+    fn a_fleets_links_go_to_the_instance_they_name() {
+        let given = [
+            "3=udp://127.0.0.1:15003".to_string(),
+            "2=tcpin:127.0.0.1:5762".into(),
+        ];
+        let links = fleet_links(2, 2, true, &given).unwrap();
+        assert_eq!(links[0].len(), 3);
+        assert_eq!(links[0][2], LinkUrl::TcpIn(at(5762)));
+        assert_eq!(links[1][..2], px4_links(3).unwrap());
+        assert_eq!(
+            links[1][2],
+            LinkUrl::Udp {
+                peer: at(15003),
+                bind: None
+            }
+        );
+        let bare = ["udp://127.0.0.1:15000".to_string()];
+        assert_eq!(
+            fleet_links(0, 1, false, &bare).unwrap(),
+            [[LinkUrl::Udp {
+                peer: at(15000),
+                bind: None
+            }]]
+        );
+        assert_eq!(
+            fleet_links(0, 2, false, &bare),
+            Err(UrlError::Whose(bare[0].clone()))
+        );
+        let other = ["5=udp://127.0.0.1:15000".to_string()];
+        assert_eq!(
+            fleet_links(0, 2, false, &other),
+            Err(UrlError::NoInstance(other[0].clone(), 5, 0, 1))
+        );
+        assert_eq!(fleet_links(250, 5, true, &[]), Err(UrlError::Instance(254)));
         assert_eq!(hawkeye_port(3), 19413);
     }
 }

@@ -1,0 +1,76 @@
+"""A fleet in one process (`omni-sitl run --count N`) on one simulation
+clock: each vehicle its own system id (instance + 1), links, parameters and
+logs, 3 m apart eastwards; pymavlink flies three of them to three different
+waypoints at the same time."""
+
+import math
+import time
+
+import omnigcs
+from omnigcs import MAV
+from omnigcs.units import latlon_to_ned, ned_to_latlon
+
+# Where each vehicle goes: (north, east) m from the fleet's origin (vehicle 0's home).
+GOALS = [(6.0, -2.0), (-4.0, 3.0), (2.0, 10.0)]
+ALT = 3.0  # m above the ground
+
+
+def positions(link):
+    """(north, east) of the newest GLOBAL_POSITION_INT from the fleet's origin, and its altitude AMSL."""
+    gp = link.latest["GLOBAL_POSITION_INT"]
+    return latlon_to_ned(gp.lat, gp.lon), gp.alt / 1e3
+
+
+def test_three_vehicles_of_one_process_fly_to_three_waypoints_at_the_same_time(start_sitl, take_off, tmp_path):
+    sitl = start_sitl("--out", tmp_path / "fleet.csv", count=3)
+    links = [sitl.connect(0, vehicle=k, timeout=5.0, verbose=False, log=True) for k in range(3)]
+    for k, link in enumerate(links):
+        assert link.latest["HEARTBEAT"].get_srcSystem() == k + 1
+        link.pump(lambda m: m.get_type() == "GLOBAL_POSITION_INT", timeout=5, what="a global position")
+        (north, east), _ = positions(link)
+        assert abs(north) < 0.05 and abs(east - 3.0 * k) < 0.05, (k, north, east)
+        # Each vehicle's local frame is its own: it starts at its origin.
+        assert abs(link.track[-1][1]) < 0.01 and abs(link.track[-1][2]) < 0.01, link.track[-1]
+    for link in links:
+        # What the others said meanwhile overflowed their sockets: read it first.
+        for other in links:
+            other.poll()
+        take_off(link)
+    ground = positions(links[0])[1] - 2.0  # take_off climbs 2 m (MIS_TAKEOFF_ALT)
+    # All three repositioned at once (PX4's goto, DO_REPOSITION in the global frame).
+    for link, (n, e) in zip(links, GOALS):
+        for other in links:
+            other.poll()
+        lat, lon = ned_to_latlon(n, e)
+        result, texts = link.command_int(MAV.MAV_CMD_DO_REPOSITION, MAV.MAV_FRAME_GLOBAL, (-1, 1, 0, math.nan),
+                                         lat, lon, ground + ALT)
+        assert result == MAV.MAV_RESULT_ACCEPTED, texts
+    t0 = links[0].t
+    arrived = [None] * 3
+    while None in arrived:
+        time.sleep(0.005)
+        for k, link in enumerate(links):
+            link.poll()
+            (n, e), alt = positions(link)
+            near = math.hypot(n - GOALS[k][0], e - GOALS[k][1]) < 0.2 and abs(alt - ground - ALT) < 0.2
+            if near and arrived[k] is None:
+                arrived[k] = link.t
+            assert link.t - t0 < 40, f"vehicle {k} at {(n, e, alt)} after 40 s"
+    # They flew at the same time: the trips (6.3, 4.0 and 4.5 m) end in the
+    # order of their lengths, the last before twice the first's time.
+    trips = [math.hypot(n, e - 3.0 * k) for k, (n, e) in enumerate(GOALS)]
+    assert sorted(range(3), key=lambda k: arrived[k]) == sorted(range(3), key=lambda k: trips[k]), (arrived, trips)
+    assert max(arrived) - t0 < 2 * (min(arrived) - t0), (arrived, t0)
+    # Each vehicle's trajectory is its own CSV.
+    for k in range(3):
+        lines = (tmp_path / f"fleet-{k}.csv").read_text().splitlines()
+        assert lines[0].startswith("t,px,py,pz") and len(lines) > 100, k
+
+
+def test_a_fleets_link_must_say_whose_it_is(binary):
+    r = omnigcs.sitl.run("run", "--no-default-links", "--count", "2", "--link", "udp://127.0.0.1:15000",
+                         "--duration", "1", timeout=20)
+    assert r.returncode != 0 and "says whose it is" in r.stderr, r.stderr
+    r = omnigcs.sitl.run("run", "--no-default-links", "--count", "2", "--link", "7=udp://127.0.0.1:15000",
+                         "--duration", "1", timeout=20)
+    assert r.returncode != 0 and "no instance 7" in r.stderr, r.stderr
