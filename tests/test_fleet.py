@@ -1,9 +1,11 @@
-"""A fleet in one process (`omni-sitl run --count N`) on one simulation
-clock: each vehicle its own system id (instance + 1), links, parameters and
-logs, 3 m apart eastwards; pymavlink flies three of them to three different
-waypoints at the same time."""
+"""A fleet in one process (`omni-sitl run --count N`, or `--fleet FILE`) on
+one simulation clock: each vehicle its own system id (instance + 1), links,
+parameters and logs, 3 m apart eastwards or where the fleet file puts it;
+pymavlink flies three of them to three different waypoints at the same
+time."""
 
 import math
+import subprocess
 import time
 
 import omnigcs
@@ -74,3 +76,52 @@ def test_a_fleets_link_must_say_whose_it_is(binary):
     r = omnigcs.sitl.run("run", "--no-default-links", "--count", "2", "--link", "7=udp://127.0.0.1:15000",
                          "--duration", "1", timeout=20)
     assert r.returncode != 0 and "no instance 7" in r.stderr, r.stderr
+
+
+def test_a_fleet_file_gives_each_vehicle_its_instance_vehicle_start_and_heading(binary, apc1_vehicle, tmp_path):
+    """Two vehicles of a fleet file: instance 4 at 5 m north heading east,
+    instance 7 with its own vehicle file (APC model 1 propellers: it cannot
+    hover) 2 m south and 4 m east; each on its own link."""
+    ports = [omnigcs.sitl.free_port() for _ in range(2)]
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text(f"""
+[[vehicle]]
+instance = 4
+start = [5.0, 0.0]
+yaw = 90.0
+links = ["udp://127.0.0.1:{ports[0]}"]
+
+[[vehicle]]
+instance = 7
+file = "{apc1_vehicle.name}"
+start = [-2.0, 4.0]
+links = ["udp://127.0.0.1:{ports[1]}"]
+""")
+    proc = subprocess.Popen([str(binary), "run", "--no-default-links", "--fleet", str(fleet), "--speed", "5"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        links = [omnigcs.connect(f"udpin:127.0.0.1:{p}", timeout=5.0, verbose=False, target=(sysid, 1), speed=5)
+                 for p, sysid in zip(ports, (5, 8))]
+        for link, sysid, start, yaw in zip(links, (5, 8), ((5.0, 0.0), (-2.0, 4.0)), (90.0, 0.0)):
+            assert link.latest["HEARTBEAT"].get_srcSystem() == sysid
+            link.pump(lambda m: m.get_type() == "GLOBAL_POSITION_INT", timeout=5, what="a global position")
+            (n, e), _ = positions(link)
+            assert math.hypot(n - start[0], e - start[1]) < 0.05, (sysid, n, e)
+            att = link.recv("ATTITUDE", 5)
+            assert abs(math.degrees(att.yaw) - yaw) < 0.5, (sysid, math.degrees(att.yaw))
+            assert link.param_get("MAV_SYS_ID") == sysid
+        result, _ = links[0].command_long(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert result == MAV.MAV_RESULT_ACCEPTED
+        result, texts = links[1].command_long(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert result == MAV.MAV_RESULT_DENIED and any("cannot hover" in t for t in texts), texts
+    finally:
+        proc.terminate()
+        err = proc.communicate(timeout=10)[1]
+    assert "vehicle 1: MAVLink system 8," in err, err
+
+
+def test_a_bad_fleet_file_is_refused_with_its_field_and_line(binary, tmp_path):
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text("[[vehicle]]\ninstance = 3\n\n[[vehicle]]\ninstance = 3\n")
+    r = omnigcs.sitl.run("run", "--fleet", fleet, "--duration", "1", timeout=20)
+    assert r.returncode != 0 and "vehicle[1].instance" in r.stderr and "line 5" in r.stderr, r.stderr

@@ -4,8 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
-use firmware_sim::run::net::url;
-use firmware_sim::run::Member;
+use firmware_sim::run;
 use firmware_sim::scenario::{self, Scenario};
 use omni_alloc::{Allocator, Method, Weights};
 use omni_control::params::Params;
@@ -134,6 +133,10 @@ struct RunArgs {
     /// logs, 3 m apart eastwards; a --link says whose it is (`I=URL`).
     #[arg(long, value_name = "N", default_value_t = 1)]
     count: u32,
+    /// Fly the vehicles of this fleet file (TOML: `[[vehicle]]` with
+    /// instance, file, start = [north, east] m, yaw deg, links).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["vehicle", "scenario", "count", "instance"])]
+    fleet: Option<PathBuf>,
     /// Only the --link links, not the default GCS and API ones.
     #[arg(long)]
     no_default_links: bool,
@@ -190,33 +193,6 @@ fn six_numbers(s: &str) -> Result<[f64; 6], String> {
     v.try_into()
         .map_err(|v: Vec<f64>| format!("expected 6 comma-separated numbers, got {}", v.len()))
 }
-
-/// The vehicles of a run: its instances, their links (PX4's two of each
-/// unless --no-default-links, then every --link), their starts.
-fn members<const N: usize>(a: &RunArgs, flown: Scenario<N>) -> anyhow::Result<Vec<Member<N>>> {
-    if a.count == 0 {
-        anyhow::bail!("--count must be at least 1");
-    }
-    let first = a.instance.unwrap_or(0);
-    let links = url::fleet_links(first, a.count, !a.no_default_links, &a.links)
-        .map_err(|e| anyhow::anyhow!("--link {e}"))?;
-    let fleet = a.count > 1;
-    Ok(links
-        .into_iter()
-        .zip(0u32..)
-        .map(|(links, k)| Member {
-            scenario: flown.clone(),
-            // A lone vehicle without --instance keeps MAV_SYS_ID's id.
-            instance: (fleet || a.instance.is_some()).then_some(first + k),
-            links,
-            east: FLEET_SPACING_M * f64::from(k),
-        })
-        .collect())
-}
-
-/// How far apart a fleet's vehicles start (eastwards), m: as PX4's
-/// multi-vehicle SITL spawns them.
-const FLEET_SPACING_M: f64 = 3.0;
 
 /// The vehicle file given, or the embedded default's.
 fn vehicle_file(path: &Option<PathBuf>) -> anyhow::Result<VehicleFile> {
@@ -334,6 +310,15 @@ fn px4_vehicle(a: Px4Args) -> anyhow::Result<()> {
 
 /// `omni-sitl run`: the vehicle's rotor count chooses the build of the core.
 fn run_sitl(a: RunArgs) -> anyhow::Result<()> {
+    if let Some(path) = &a.fleet {
+        let entries = run::fleet_file::read(path)?;
+        let n = entries[0].vehicle.rotor_count();
+        let what = path.clone();
+        return with_rotor_count!(n, N => {
+            let vehicles = run::members::of_fleet::<N>(&entries, !a.no_default_links, &a.links)?;
+            run::run(run_config(a, vehicles))
+        }, Err(unsupported(&what, n)));
+    }
     let file = vehicle_file(&a.vehicle)?;
     let n = match &a.scenario {
         Some(path) => scenario::rotor_count(path)?,
@@ -348,8 +333,15 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
         Some(path) => Scenario::<N>::from_file(path)?,
         None => Scenario::idle(file.vehicle::<N>()?, Params::default(), u64::MAX),
     };
-    firmware_sim::run::run(firmware_sim::run::RunConfig {
-        vehicles: members(&a, flown)?,
+    let vehicles =
+        run::members::of_count(&flown, a.instance, a.count, !a.no_default_links, &a.links)?;
+    run::run(run_config(a, vehicles))
+}
+
+/// The run of these vehicles as the options say.
+fn run_config<const N: usize>(a: RunArgs, vehicles: Vec<run::Member<N>>) -> run::RunConfig<N> {
+    run::RunConfig {
+        vehicles,
         speed: a.speed,
         tlog: a.tlog,
         duration: a.duration,
@@ -360,7 +352,7 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
         replay: a.replay,
         ulog: a.ulog,
         hawkeye: a.hawkeye,
-    })
+    }
 }
 
 fn alloc<const N: usize>(

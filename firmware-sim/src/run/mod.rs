@@ -12,7 +12,9 @@
 //! ([`recorder`]), which gives the same trajectories bit for bit; the
 //! parameter file is the [`param_store`]'s.
 
+pub mod fleet_file;
 pub mod log_server;
+pub mod members;
 pub mod net;
 pub mod pacer;
 pub mod param_store;
@@ -42,8 +44,8 @@ pub struct Member<const N: usize = 8> {
     pub instance: Option<u32>,
     /// Its links (URLs), in the order of their numbers.
     pub links: Vec<LinkUrl>,
-    /// Its start east of the fleet's origin, m.
-    pub east: f64,
+    /// Its start north and east of the fleet's origin, m.
+    pub start: [f64; 2],
 }
 
 /// What `omni-sitl run` was asked for (vehicles of `N` rotors).
@@ -172,7 +174,7 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
             recording: cfg.record.is_some(),
             stop_at: cfg.duration.map(|d| (d / dt).round() as u64),
             stop: stop.clone(),
-            east: m.east,
+            start: m.start,
         };
         nets.push(seat.open(&mut scenario.params, dt)?);
         csvs.push(CsvOut::create::<N>(

@@ -44,9 +44,10 @@ pub struct Seat<'a> {
     pub stop_at: Option<u64>,
     /// Set to end the run (a trajectory write failed).
     pub stop: Rc<Cell<bool>>,
-    /// Its start east of the fleet's origin, m: its local origin (HOME_LAT,
-    /// HOME_LON) moves there, as each PX4 instance's is where it started.
-    pub east: f64,
+    /// Its start north and east of the fleet's origin, m: its local origin
+    /// (HOME_LAT, HOME_LON) moves there, as each PX4 instance's is where it
+    /// started.
+    pub start: [f64; 2],
 }
 
 impl Seat<'_> {
@@ -60,8 +61,9 @@ impl Seat<'_> {
                 .set(MAV_SYS_ID, i as i32 + 1)
                 .map_err(|e| anyhow::anyhow!("--instance {i}: {e}"))?;
         }
-        if self.east != 0.0 {
-            let (lat, lon, _) = Origin::of(params).global(&Vector3::new(0.0, self.east, 0.0));
+        if self.start != [0.0; 2] {
+            let [north, east] = self.start;
+            let (lat, lon, _) = Origin::of(params).global(&Vector3::new(north, east, 0.0));
             let set = params.set(HOME_LAT, lat).and(params.set(HOME_LON, lon));
             set.map_err(|e| anyhow::anyhow!("vehicle {}'s start: {e}", self.vehicle))?;
         }

@@ -39,8 +39,8 @@ pub enum UrlError {
     #[error("`{0}`: in a fleet a link says whose it is: I=URL, I the vehicle's instance")]
     Whose(String),
     /// A link for an instance the run does not have.
-    #[error("`{0}`: no instance {1} in this run (instances {2} to {3})")]
-    NoInstance(String, u32, u32, u32),
+    #[error("`{0}`: no instance {1} in this run")]
+    NoInstance(String, u32),
 }
 
 impl LinkUrl {
@@ -106,38 +106,36 @@ pub fn px4_links(instance: u32) -> Result<[LinkUrl; 2], UrlError> {
     ])
 }
 
-/// Each vehicle's links, for instances `first .. first + count`: PX4's of
-/// its instance (if `defaults`), then each of `given` that is its own
-/// (`I=URL`: instance I's; a bare URL: the only vehicle's, refused in a fleet).
+/// Each vehicle's links, for these instances: PX4's of its instance (if
+/// `defaults`), then each of `given` that is its own (`I=URL`: instance
+/// I's; a bare URL: the only vehicle's, refused in a fleet).
 pub fn fleet_links(
-    first: u32,
-    count: u32,
+    instances: &[u32],
     defaults: bool,
     given: &[String],
 ) -> Result<Vec<Vec<LinkUrl>>, UrlError> {
-    let last = first.saturating_add(count.saturating_sub(1));
-    px4_links(last)?;
     let mut out = Vec::new();
-    for i in first..=last {
-        out.push(if defaults {
-            px4_links(i)?.to_vec()
-        } else {
-            Vec::new()
-        });
+    for &i in instances {
+        let own = px4_links(i)?;
+        out.push(if defaults { own.to_vec() } else { Vec::new() });
     }
     for g in given {
         let (whose, url) = match g.split_once('=') {
             Some((i, url)) if !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()) => {
                 let i: u32 = i.parse().map_err(|_| UrlError::Whose(g.clone()))?;
-                (i, url)
+                (Some(i), url)
             }
-            _ if count == 1 => (first, g.as_str()),
+            _ if instances.len() == 1 => (None, g.as_str()),
             _ => return Err(UrlError::Whose(g.clone())),
         };
-        let Some(k) = whose.checked_sub(first).filter(|k| *k < count) else {
-            return Err(UrlError::NoInstance(g.clone(), whose, first, last));
+        let k = match whose {
+            Some(i) => instances
+                .iter()
+                .position(|j| *j == i)
+                .ok_or_else(|| UrlError::NoInstance(g.clone(), i))?,
+            None => 0,
         };
-        out[k as usize].push(LinkUrl::parse(url)?);
+        out[k].push(LinkUrl::parse(url)?);
     }
     Ok(out)
 }
@@ -223,7 +221,7 @@ mod tests {
             "3=udp://127.0.0.1:15003".to_string(),
             "2=tcpin:127.0.0.1:5762".into(),
         ];
-        let links = fleet_links(2, 2, true, &given).unwrap();
+        let links = fleet_links(&[2, 3], true, &given).unwrap();
         assert_eq!(links[0].len(), 3);
         assert_eq!(links[0][2], LinkUrl::TcpIn(at(5762)));
         assert_eq!(links[1][..2], px4_links(3).unwrap());
@@ -236,22 +234,25 @@ mod tests {
         );
         let bare = ["udp://127.0.0.1:15000".to_string()];
         assert_eq!(
-            fleet_links(0, 1, false, &bare).unwrap(),
+            fleet_links(&[0], false, &bare).unwrap(),
             [[LinkUrl::Udp {
                 peer: at(15000),
                 bind: None
             }]]
         );
         assert_eq!(
-            fleet_links(0, 2, false, &bare),
+            fleet_links(&[0, 1], false, &bare),
             Err(UrlError::Whose(bare[0].clone()))
         );
         let other = ["5=udp://127.0.0.1:15000".to_string()];
         assert_eq!(
-            fleet_links(0, 2, false, &other),
-            Err(UrlError::NoInstance(other[0].clone(), 5, 0, 1))
+            fleet_links(&[0, 1], false, &other),
+            Err(UrlError::NoInstance(other[0].clone(), 5))
         );
-        assert_eq!(fleet_links(250, 5, true, &[]), Err(UrlError::Instance(254)));
+        assert_eq!(
+            fleet_links(&[250, 254], true, &[]),
+            Err(UrlError::Instance(254))
+        );
         assert_eq!(hawkeye_port(3), 19413);
     }
 }
