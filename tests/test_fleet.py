@@ -125,3 +125,46 @@ def test_a_bad_fleet_file_is_refused_with_its_field_and_line(binary, tmp_path):
     fleet.write_text("[[vehicle]]\ninstance = 3\n\n[[vehicle]]\ninstance = 3\n")
     r = omnigcs.sitl.run("run", "--fleet", fleet, "--duration", "1", timeout=20)
     assert r.returncode != 0 and "vehicle[1].instance" in r.stderr and "line 5" in r.stderr, r.stderr
+
+
+FLEET_SCENARIO = """
+name = "fleet"
+frame = "ned"
+log_interval = 0.01
+
+[[fleet]]
+[[fleet]]
+start = [0.0, 4.0]
+[[fleet]]
+instance = 5
+start = [-3.0, 0.0]
+
+[[stages]]
+name = "to the point"
+duration = 6.0
+setpoint = { position = [2.0, 0.0, -2.0], attitude = [0.0, 0.0, 0.0] }
+"""
+
+
+def test_a_scenarios_fleet_flies_headless_one_csv_per_vehicle_from_its_own_start(tmp_path):
+    scen = tmp_path / "fleet.toml"
+    scen.write_text(FLEET_SCENARIO)
+    r = omnigcs.sitl.run("sim", scen, "--out", tmp_path / "f.csv")
+    assert r.returncode == 0, r.stderr
+    for i, start in ((0, (0.0, 0.0)), (1, (0.0, 4.0)), (5, (-3.0, 0.0))):
+        rows = [[float(x) for x in line.split(",")] for line in (tmp_path / f"f-{i}.csv").read_text().splitlines()[1:]]
+        assert rows[0][1:3] == list(start), (i, rows[0][:4])
+        # Every vehicle goes to the scenario's one setpoint, from where it started.
+        end = rows[-1]
+        assert math.dist(end[1:4], (2.0, 0.0, -2.0)) < 0.05, (i, end[:4])
+    assert "vehicle of instance 5:" in r.stdout, r.stdout
+    # The same file live: instances 0, 1 and 5 (systems 1, 2, 6), each on its own link.
+    ports = [omnigcs.sitl.free_port() for _ in range(3)]
+    links = [f"{i}=udp://127.0.0.1:{p}" for i, p in zip((0, 1, 5), ports)]
+    r = omnigcs.sitl.run("run", "--no-default-links", "--scenario", scen, "--speed", "inf",
+                         *[x for link in links for x in ("--link", link)], timeout=60)
+    assert r.returncode == 0 and "vehicle 2: MAVLink system 6," in r.stderr, r.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text(FLEET_SCENARIO.replace("instance = 5", "instance = 1"))
+    r = omnigcs.sitl.run("sim", bad, "--out", tmp_path / "b.csv")
+    assert r.returncode != 0 and "fleet[2].instance" in r.stderr and "line 10" in r.stderr, r.stderr

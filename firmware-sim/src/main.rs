@@ -333,8 +333,14 @@ fn run_with<const N: usize>(a: RunArgs, file: &VehicleFile) -> anyhow::Result<()
         Some(path) => Scenario::<N>::from_file(path)?,
         None => Scenario::idle(file.vehicle::<N>()?, Params::default(), u64::MAX),
     };
-    let vehicles =
-        run::members::of_count(&flown, a.instance, a.count, !a.no_default_links, &a.links)?;
+    let defaults = !a.no_default_links;
+    let vehicles = if flown.fleet.is_empty() {
+        run::members::of_count(&flown, a.instance, a.count, defaults, &a.links)?
+    } else if a.count > 1 || a.instance.is_some() {
+        anyhow::bail!("the scenario describes its fleet: --count and --instance do not apply");
+    } else {
+        run::members::of_scenario(&flown, defaults, &a.links)?
+    };
     run::run(run_config(a, vehicles))
 }
 
@@ -399,12 +405,32 @@ fn alloc<const N: usize>(
     Ok(())
 }
 
+/// `omni-sitl sim`: the scenario, or each vehicle of its fleet one after
+/// the other (each its own CSV and ULog, named with its instance).
 fn sim<const N: usize>(
     path: &std::path::Path,
     out: &std::path::Path,
     ulog: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
     let scenario = Scenario::<N>::from_file(path)?;
+    if scenario.fleet.is_empty() {
+        return sim_one(&scenario, out, ulog);
+    }
+    for (i, one) in scenario.fleet_scenarios() {
+        println!("vehicle of instance {i}:");
+        let out = run::per_vehicle(&Some(out.to_path_buf()), i, true).unwrap_or_default();
+        let ulog = run::per_vehicle(&ulog.map(|p| p.to_path_buf()), i, true);
+        sim_one(&one, &out, ulog.as_deref())?;
+    }
+    Ok(())
+}
+
+/// One vehicle's headless flight: its CSV, its ULog, a summary per stage.
+fn sim_one<const N: usize>(
+    scenario: &Scenario<N>,
+    out: &std::path::Path,
+    ulog: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
     let mut w = firmware_sim::run::recorder::Output::create(out)?;
     let mut log = ulog
         .map(|p| firmware_sim::flight_log::FlightLog::create(p, scenario.plant.dt))
@@ -420,7 +446,7 @@ fn sim<const N: usize>(
     // A write error stops the run at once (a full disk is not filled on).
     let stop = std::rc::Rc::new(std::cell::Cell::new(false));
     let outcome = scenario::run_until(
-        &scenario,
+        scenario,
         |row| {
             w.write_all(format!("{}\n", row.csv()).as_bytes());
             stop.set(w.failed());

@@ -69,3 +69,27 @@ pub fn of_fleet<const N: usize>(
     }
     Ok(out)
 }
+
+/// The vehicles of a scenario's fleet, each flying it from its own start
+/// in the scenario's one frame (their local origins are the scenario's:
+/// no start moves them); links as [`of_count`]'s.
+pub fn of_scenario<const N: usize>(
+    flown: &Scenario<N>,
+    defaults: bool,
+    given: &[String],
+) -> anyhow::Result<Vec<Member<N>>> {
+    let seats = flown.fleet_scenarios();
+    let instances: Vec<u32> = seats.iter().map(|(i, _)| *i).collect();
+    let links =
+        url::fleet_links(&instances, defaults, given).map_err(|e| anyhow::anyhow!("--link {e}"))?;
+    Ok(seats
+        .into_iter()
+        .zip(links)
+        .map(|((i, scenario), links)| Member {
+            scenario,
+            instance: Some(i),
+            links,
+            start: [0.0; 2],
+        })
+        .collect())
+}

@@ -139,6 +139,8 @@ struct RawScenario {
     seed: Option<u64>,
     #[serde(default)]
     params: std::collections::BTreeMap<String, Finite>,
+    #[serde(default)]
+    fleet: Vec<super::fleet::RawSeat>,
 }
 
 /// The plant's step, s: the controller runs at it, and is tuned for 1 kHz.
@@ -521,6 +523,7 @@ impl<const N: usize> Scenario<N> {
             events,
             params: s.params(&raw)?,
             sensors: SensorConfig { seed, ..sensors },
+            fleet: super::fleet::seats(&raw.fleet, raw.frame, |f, m| s.err(f, m))?,
         })
     }
 }

@@ -13,6 +13,7 @@
 //! read in [`file`]; the loop is [`fly`].
 
 mod file;
+mod fleet;
 mod fly;
 
 use omni_control::params::Params;
@@ -24,6 +25,7 @@ use omni_plant::{ExternalWrench, PlantConfig, State};
 use serde::Deserialize;
 
 pub use file::rotor_count;
+pub use fleet::Seat;
 pub use fly::{csv_header, fly, run, run_until, Flight, Headless, Outcome, Row, Shell};
 
 /// How an open-loop wrench stage acts on the vehicle.
@@ -109,9 +111,26 @@ pub struct Scenario<const N: usize = 8> {
     pub sensors: SensorConfig,
     /// The flight controller's parameters.
     pub params: Params,
+    /// Its fleet: every vehicle flies the same stages and events from its
+    /// own start (empty: one vehicle, from the initial state).
+    pub fleet: Vec<Seat>,
 }
 
 impl<const N: usize> Scenario<N> {
+    /// Each vehicle of the fleet with the scenario it flies (its start
+    /// moved by its offset); none for a scenario of one vehicle.
+    pub fn fleet_scenarios(&self) -> Vec<(u32, Scenario<N>)> {
+        self.fleet
+            .iter()
+            .map(|seat| {
+                let mut s = self.clone();
+                s.fleet.clear();
+                s.initial.position += seat.offset;
+                (seat.instance, s)
+            })
+            .collect()
+    }
+
     /// Total number of steps over all stages.
     pub fn total_steps(&self) -> u64 {
         self.stages.iter().fold(0, |n, s| n.saturating_add(s.steps))
@@ -140,6 +159,7 @@ impl<const N: usize> Scenario<N> {
             events: Vec::new(),
             sensors: SensorConfig::default(),
             params,
+            fleet: Vec::new(),
         }
     }
 }
