@@ -4,7 +4,9 @@ test): COMMAND_LONG -> COMMAND_ACK round trip (median, p99, max), telemetry
 rates achieved against configured (counted in simulation time and in wall
 time), and resident memory of the process (VmRSS, VmHWM).
 
-    bench/link.py [--binary target/release/omni-sitl] [--commands 2000]
+    bench/link.py [--binary target/release/omni-sitl] [--commands 2000] [--tcp]
+
+--tcp: the same over a TCP link (`run --link tcpin://...`, pymavlink `tcp:`).
 """
 
 import argparse
@@ -23,8 +25,8 @@ from pymavlink import mavutil  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 
 
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+def free_port(tcp=False):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM if tcp else socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
@@ -43,14 +45,18 @@ def main():
     ap.add_argument("--binary", default=str(REPO / "target" / "release" / "omni-sitl"))
     ap.add_argument("--commands", type=int, default=2000, help="round trips to time (default 2000)")
     ap.add_argument("--seconds", type=float, default=10.0, help="wall seconds per rate window (default 10)")
+    ap.add_argument("--tcp", action="store_true", help="over TCP (tcpin:// served by the SITL) instead of UDP")
     args = ap.parse_args()
     if not Path(args.binary).is_file():
         sys.exit(f"bench: no binary at {args.binary} (cargo build --release)")
-    port = free_port()
-    proc = subprocess.Popen([args.binary, "run", "--no-default-links", "--link", f"udp://127.0.0.1:{port}",
+    port = free_port(tcp=args.tcp)
+    link = f"tcpin://127.0.0.1:{port}" if args.tcp else f"udp://127.0.0.1:{port}"
+    proc = subprocess.Popen([args.binary, "run", "--no-default-links", "--link", link,
                              "--speed", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190,
-                                   dialect="common")
+    if args.tcp:
+        time.sleep(0.3)  # the server's socket is open before the first tick
+    url = f"tcp:127.0.0.1:{port}" if args.tcp else f"udpin:127.0.0.1:{port}"
+    m = mavutil.mavlink_connection(url, source_system=255, source_component=190, dialect="common")
     mav = mavutil.mavlink
     try:
         if m.wait_heartbeat(timeout=5) is None:
@@ -75,7 +81,7 @@ def main():
             rtts.append(time.perf_counter() - t0)
         rtts.sort()
         p99 = rtts[int(0.99 * len(rtts)) - 1]
-        print(f"command round trip ({len(rtts)} COMMAND_LONG -> COMMAND_ACK, --speed 1): "
+        print(f"command round trip ({len(rtts)} COMMAND_LONG -> COMMAND_ACK, --speed 1, {'TCP' if args.tcp else 'UDP'}): "
               f"median {statistics.median(rtts) * 1e3:.3f} ms, p99 {p99 * 1e3:.3f} ms, "
               f"max {rtts[-1] * 1e3:.3f} ms")
 

@@ -127,6 +127,8 @@ impl Default for LinkState {
 pub struct Gateway {
     /// Our system id.
     id: Identity,
+    /// How much later than t = 0 every link's streams start, s.
+    phase: f64,
     links: Vec<LinkState>,
     signer: Option<Signer>,
     requests: Vec<Request>,
@@ -145,6 +147,7 @@ impl Gateway {
     pub fn new(links: usize) -> Gateway {
         Gateway {
             id: Identity::default(),
+            phase: 0.0,
             links: vec![LinkState::default(); links],
             signer: None,
             requests: Vec::new(),
@@ -176,10 +179,27 @@ impl Gateway {
         self.links.len()
     }
 
+    /// Every link's streams start `phase` s later than t = 0 (a fleet's
+    /// vehicles apart, so that their ticks do not all send at once).
+    pub fn set_phase(&mut self, phase: f64) {
+        let by = phase - self.phase;
+        self.phase = phase;
+        for l in &mut self.links {
+            l.streams = l.streams.clone().shifted(by);
+        }
+    }
+
+    /// A new link's state: the default streams at our phase.
+    fn fresh(&self) -> LinkState {
+        let mut l = LinkState::default();
+        l.streams = l.streams.shifted(self.phase);
+        l
+    }
+
     /// At least `count` links: new ones with the default streams.
     pub fn ensure_links(&mut self, count: usize) {
-        if self.links.len() < count {
-            self.links.resize(count, LinkState::default());
+        while self.links.len() < count {
+            self.links.push(self.fresh());
         }
     }
 
@@ -187,7 +207,7 @@ impl Gateway {
     /// (the default streams, sequence 0, no transfer under way).
     pub fn reset_link(&mut self, link: usize) {
         self.ensure_links(link + 1);
-        self.links[link] = LinkState::default();
+        self.links[link] = self.fresh();
     }
 
     /// Makes `link` a viewer feed: it streams what PX4 sends its 3-D

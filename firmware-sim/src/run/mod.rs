@@ -204,6 +204,7 @@ pub fn run<const N: usize>(cfg: RunConfig<N>) -> anyhow::Result<()> {
             .map(|(s, f)| Flight::new(s, has_out.then_some(f as &mut dyn FnMut(&Row<N>))))
             .collect();
         fly_fleet(&mut flights, &mut nets, &mut ulogs, &mut pacer, &mut record);
+        nets.iter_mut().for_each(Net::close_links);
         flights
             .into_iter()
             .map(|f| f.tick)

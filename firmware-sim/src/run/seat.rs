@@ -102,6 +102,9 @@ impl Seat<'_> {
         }
         let (io, slots) = Io::start(&urls)?;
         let mut gw = Gateway::new(io.len());
+        // Vehicle k's streams k ms after vehicle 0's (within 50 ms, the
+        // 20 Hz streams' period): a fleet's sends spread over the ticks.
+        gw.set_phase(f64::from(self.vehicle % 50) * omni_link::streams::STAGGER_S);
         let system = params.get(MAV_SYS_ID);
         let id = u8::try_from(system).unwrap_or(0);
         gw.set_system(id)

@@ -108,6 +108,11 @@ impl Net {
         }
     }
 
+    /// Ends the links' tasks (see [`Io::close`]).
+    pub fn close_links(&mut self) {
+        self.io.close();
+    }
+
     /// Frames dropped: for signing, for other reasons, in full queues.
     pub fn dropped(&self) -> (u64, u64, u64) {
         (

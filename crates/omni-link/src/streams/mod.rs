@@ -117,29 +117,44 @@ pub struct Schedule {
     streams: Vec<Stream>,
 }
 
+/// How far apart in time the streams of a link first fall, s (one tick):
+/// stream k of the table first at k ms, so that a tick sends a few of them,
+/// not every one at each multiple of 100 ms.
+pub const STAGGER_S: f64 = 0.001;
+
 impl Default for Schedule {
-    /// Every default stream at its default rate, all due at t = 0.
+    /// Every default stream at its default rate, staggered from t = 0.
     fn default() -> Self {
         Schedule::of(DEFAULT_STREAMS)
     }
 }
 
 impl Schedule {
-    /// The streams of a table of (id, Hz), all due at t = 0.
+    /// The streams of a table of (id, Hz), the k-th first due at k * [`STAGGER_S`].
     fn of(table: &[(u32, f64)]) -> Schedule {
         let streams = table
             .iter()
-            .map(|&(id, hz)| Stream {
+            .zip(0u32..)
+            .map(|(&(id, hz), k)| Stream {
                 id,
                 period: 1.0 / hz,
-                next: 0.0,
+                next: f64::from(k) * STAGGER_S,
             })
             .collect();
         Schedule { streams }
     }
 
+    /// The same streams, each first due `by` s later (a fleet's vehicles
+    /// apart, so that their ticks do not all send at once).
+    pub fn shifted(mut self, by: f64) -> Schedule {
+        for s in &mut self.streams {
+            s.next += by;
+        }
+        self
+    }
+
     /// A viewer feed's streams (HIL_STATE_QUATERNION and GLOBAL_POSITION_INT
-    /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), all due at t = 0.
+    /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), staggered from t = 0.
     pub fn feed() -> Schedule {
         Schedule::of(FEED_STREAMS)
     }

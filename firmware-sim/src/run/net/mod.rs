@@ -143,7 +143,7 @@ impl Io {
                 ),
             }
             let (tx, rx) = mpsc::channel(tasks::QUEUE);
-            let reader = tokio::net::UdpSocket::from_std(socket.try_clone()?)?;
+            let reader = socket.try_clone()?;
             handle.spawn(tasks::udp_reader(reader, tx, dropped.clone()));
             of_url.push(Some(slots.len()));
             slots.push(Slot {
@@ -301,11 +301,20 @@ impl Io {
     }
 }
 
-impl Drop for Io {
-    fn drop(&mut self) {
+impl Io {
+    /// Tells the socket tasks to end (what was sent last still goes out);
+    /// the drop waits for them. A fleet tells every vehicle's first, so
+    /// that they end together.
+    pub fn close(&mut self) {
         if let Some(s) = self.shutdown.take() {
             let _ = s.send(());
         }
+    }
+}
+
+impl Drop for Io {
+    fn drop(&mut self) {
+        self.close();
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }

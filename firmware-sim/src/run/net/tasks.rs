@@ -8,9 +8,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::io::unix::AsyncFd;
+use tokio::io::{AsyncReadExt, AsyncWriteExt, Interest};
 use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
-use tokio::net::{TcpListener, TcpStream, UdpSocket};
+use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::mpsc::{self, error::TrySendError};
 
 use super::stream::Framer;
@@ -47,11 +48,28 @@ pub struct Opened {
 }
 
 /// Reads a UDP socket into `tx` for ever; a full queue drops and counts.
-pub async fn udp_reader(socket: UdpSocket, tx: mpsc::Sender<Datagram>, dropped: Arc<AtomicU64>) {
+/// The socket is watched for reading only: the core sends on a clone of
+/// it, and a socket watched for writing too (as tokio's `UdpSocket` is)
+/// would wake this thread at every datagram the core sends (each freed
+/// send buffer signals write space): 1.5 % of the CPU per vehicle.
+pub async fn udp_reader(
+    socket: std::net::UdpSocket,
+    tx: mpsc::Sender<Datagram>,
+    dropped: Arc<AtomicU64>,
+) {
+    // SAFETY: a std UdpSocket owns its descriptor until it is dropped, and
+    // the AsyncFd owns the socket: the descriptor stays open and the same.
+    let Ok(fd) = (unsafe { AsyncFd::register_with_interest(socket, Interest::READABLE) }) else {
+        return;
+    };
     let mut buf = vec![0u8; 65536];
     loop {
-        // An error (an ICMP report of an absent peer) skips one datagram.
-        let Ok((n, from)) = socket.recv_from(&mut buf).await else {
+        let Ok(mut ready) = fd.readable().await else {
+            return;
+        };
+        // Nothing waiting clears the readiness; an error (an ICMP report
+        // of an absent peer) skips one datagram.
+        let Ok(Ok((n, from))) = ready.try_io(|s| s.get_ref().recv_from(&mut buf)) else {
             continue;
         };
         let d = Datagram {
