@@ -117,28 +117,29 @@ pub struct Schedule {
     streams: Vec<Stream>,
 }
 
-/// How far apart in time the streams of a link first fall, s (one tick):
-/// stream k of the table first at k ms, so that a tick sends a few of them,
-/// not every one at each multiple of 100 ms.
+/// How far apart in time a fleet's vehicles' streams fall, s (one tick):
+/// vehicle k's first at k ms ([`Schedule::shifted`]), so that a tick sends
+/// one vehicle's, not every vehicle's at each multiple of 100 ms. A link's
+/// own streams stay together: messages of one instant (LOCAL_POSITION_NED
+/// and ATTITUDE_QUATERNION at the same time_boot_ms) are what clients match.
 pub const STAGGER_S: f64 = 0.001;
 
 impl Default for Schedule {
-    /// Every default stream at its default rate, staggered from t = 0.
+    /// Every default stream at its default rate, all due at t = 0.
     fn default() -> Self {
         Schedule::of(DEFAULT_STREAMS)
     }
 }
 
 impl Schedule {
-    /// The streams of a table of (id, Hz), the k-th first due at k * [`STAGGER_S`].
+    /// The streams of a table of (id, Hz), all due at t = 0.
     fn of(table: &[(u32, f64)]) -> Schedule {
         let streams = table
             .iter()
-            .zip(0u32..)
-            .map(|(&(id, hz), k)| Stream {
+            .map(|&(id, hz)| Stream {
                 id,
                 period: 1.0 / hz,
-                next: f64::from(k) * STAGGER_S,
+                next: 0.0,
             })
             .collect();
         Schedule { streams }
@@ -154,7 +155,7 @@ impl Schedule {
     }
 
     /// A viewer feed's streams (HIL_STATE_QUATERNION and GLOBAL_POSITION_INT
-    /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), staggered from t = 0.
+    /// at 50 Hz, HEARTBEAT and HOME_POSITION at 1 Hz), all due at t = 0.
     pub fn feed() -> Schedule {
         Schedule::of(FEED_STREAMS)
     }
