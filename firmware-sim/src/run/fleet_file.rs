@@ -76,21 +76,9 @@ pub fn read(path: &Path) -> Result<Vec<Entry>, FileError> {
     let mut out: Vec<Entry> = Vec::new();
     for (k, e) in spec.vehicle.into_iter().enumerate() {
         let field = |name: &str| format!("vehicle[{k}].{name}");
-        let instance = e
-            .instance
-            .unwrap_or(out.last().map_or(0, |p| p.instance + 1));
-        if instance > 253 {
-            return Err(at(
-                &field("instance"),
-                format!("{instance}: PX4's instances are 0 to 253"),
-            ));
-        }
-        if let Some(j) = out.iter().position(|p| p.instance == instance) {
-            return Err(at(
-                &field("instance"),
-                format!("{instance} is vehicle[{j}]'s too"),
-            ));
-        }
+        let taken: Vec<u32> = out.iter().map(|p| p.instance).collect();
+        let instance = crate::scenario::fleet::instance_of(e.instance, &taken, "vehicle")
+            .map_err(|m| at(&field("instance"), m))?;
         let vehicle = match &e.file {
             Some(f) => VehicleFile::read(&path.parent().unwrap_or(Path::new(".")).join(f))?,
             None => VehicleFile::paper_default(),

@@ -25,6 +25,20 @@ pub struct Seat {
     pub offset: Vector3<f64>,
 }
 
+/// A fleet entry's instance: `given`, or the previous one's + 1 (the
+/// first: 0); refused out of PX4's range (0 to 253) or when `taken`
+/// already holds it (`list` names the entries in the message).
+pub fn instance_of(given: Option<u32>, taken: &[u32], list: &str) -> Result<u32, String> {
+    let instance = given.unwrap_or(taken.last().map_or(0, |p| p + 1));
+    if instance > 253 {
+        return Err(format!("{instance}: PX4's instances are 0 to 253"));
+    }
+    match taken.iter().position(|p| *p == instance) {
+        Some(j) => Err(format!("{instance} is {list}[{j}]'s too")),
+        None => Ok(instance),
+    }
+}
+
 /// The fleet, checked: instances 0 to 253 and each once (default: the
 /// previous one's + 1, the first 0), starts (x, y in the scenario's frame)
 /// within 10 km; `err` locates a field's error.
@@ -35,22 +49,10 @@ pub(super) fn seats(
 ) -> Result<Vec<Seat>, FileError> {
     let mut out: Vec<Seat> = Vec::new();
     for (k, r) in raw.iter().enumerate() {
-        let instance = r
-            .instance
-            .unwrap_or(out.last().map_or(0, |p| p.instance + 1));
         let field = |f: &str| format!("fleet[{k}].{f}");
-        if instance > 253 {
-            return Err(err(
-                &field("instance"),
-                format!("{instance}: PX4's instances are 0 to 253"),
-            ));
-        }
-        if let Some(j) = out.iter().position(|p| p.instance == instance) {
-            return Err(err(
-                &field("instance"),
-                format!("{instance} is fleet[{j}]'s too"),
-            ));
-        }
+        let taken: Vec<u32> = out.iter().map(|p| p.instance).collect();
+        let instance =
+            instance_of(r.instance, &taken, "fleet").map_err(|m| err(&field("instance"), m))?;
         let [x, y] = r.start.as_ref().map_or([0.0; 2], |s| s.0.map(|v| v.0));
         if x.hypot(y) > 1e4 {
             return Err(err(&field("start"), format!("[{x}, {y}]: within 10 km")));

@@ -13,7 +13,7 @@
 //! read in [`file`]; the loop is [`fly`].
 
 mod file;
-mod fleet;
+pub mod fleet;
 mod fly;
 
 use omni_control::params::Params;
