@@ -9,16 +9,16 @@ the file is never overwritten silently: a write first keeps it aside as
 FILE.corrupt and says so.
 """
 
-import time
-
 import pytest
 
 from omnigcs import MAV
 
 
 def storage(s, action):
-    """MAV_CMD_PREFLIGHT_STORAGE, a second of simulation time after the last."""
-    time.sleep(1.1 / s.speed)
+    """MAV_CMD_PREFLIGHT_STORAGE, a second of simulation time after the last
+    (read meanwhile: a client asleep for it overflowed its socket with
+    telemetry under load, and lost a chunk of the answer's STATUSTEXT)."""
+    s.pump(sim=1.1)
     return s.command_long(MAV.MAV_CMD_PREFLIGHT_STORAGE, action)
 
 

@@ -13,7 +13,8 @@ use omni_link::geo::Origin;
 use omni_link::Gateway;
 
 use super::log_server::{LogFolder, LogServer};
-use super::net::{self, Io, LinkUrl};
+use super::net::{self, Io, LinkUrl, RoundRobin};
+use super::pacer::Timing;
 use super::param_store::ParamStore;
 use super::recorder::{self, Input};
 use super::shell::Net;
@@ -72,23 +73,27 @@ impl Seat<'_> {
             gw.serve_logs(Box::new(f.clone()));
         }
         let links = io.len();
-        let net = Net::new(super::shell::Parts {
+        Ok(Net {
             io,
+            reading: RoundRobin::default(),
             gw,
             dt,
             stop_at: self.stop_at,
+            until: None,
+            timing: Timing::default(),
             tlog: recorder::create(&self.tlog)?,
             record: self.recording.then(Vec::new),
             vehicle: self.vehicle,
-            replay: self.replay.unwrap_or_default(),
+            replay: self.replay.unwrap_or_default().into_iter().peekable(),
             replaying,
             params: store,
             boot_warnings: warning.into_iter().collect(),
+            step: 0,
             stop: self.stop,
+            diverged: None,
             logs: LogServer::new(self.ulog_folder, links),
             feed,
-        });
-        Ok(net)
+        })
     }
 
     /// The gateway (our system id, signing, the viewer feed) and the links

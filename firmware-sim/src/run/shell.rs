@@ -32,82 +32,45 @@ pub fn unix_us() -> u64 {
 
 /// The network shell around one vehicle's core tick.
 pub struct Net {
-    io: Io,
-    reading: RoundRobin,
-    gw: Gateway,
-    dt: f64,
-    stop_at: Option<u64>,
+    /// The links.
+    pub(super) io: Io,
+    /// The order this tick reads them in.
+    pub(super) reading: RoundRobin,
+    /// MAVLink: ours, per link.
+    pub(super) gw: Gateway,
+    /// The simulation step, s.
+    pub(super) dt: f64,
+    /// The tick before which the run ends (--duration).
+    pub(super) stop_at: Option<u64>,
     /// When this tick's input reading stops (paced runs), set by the fleet's loop.
     pub until: Option<Instant>,
     /// The loop's figures, for telemetry, set by the fleet's loop.
     pub timing: Timing,
-    tlog: Sink,
+    /// The telemetry log of link 0 (--tlog).
+    pub(super) tlog: Sink,
     /// This tick's records (the fleet's loop writes every vehicle's in order), if recording.
     pub record: Option<Vec<u8>>,
     /// Which vehicle of the run this is (the recording's vehicle id).
-    vehicle: u8,
-    replay: std::iter::Peekable<std::vec::IntoIter<Input>>,
+    pub(super) vehicle: u8,
+    pub(super) replay: std::iter::Peekable<std::vec::IntoIter<Input>>,
     /// Inputs come from a recording (live sockets are not read).
-    replaying: bool,
-    params: ParamStore,
+    pub(super) replaying: bool,
+    pub(super) params: ParamStore,
     /// Told to each link's first peer.
-    boot_warnings: Vec<String>,
-    step: u64,
+    pub(super) boot_warnings: Vec<String>,
+    /// The tick under way.
+    pub(super) step: u64,
     /// Set to end the run before the next tick (the trajectory's write failed).
-    stop: Rc<Cell<bool>>,
+    pub(super) stop: Rc<Cell<bool>>,
     /// When the plant's state turned non-finite, s.
     pub diverged: Option<f64>,
     /// The ULog files the log protocol serves.
-    logs: log_server::LogServer,
-    /// The viewer feed's link (it gets its streams only, no events).
-    feed: Option<usize>,
-}
-
-/// What a [`Net`] is made of ([`super::seat::Seat::open`] makes them):
-/// the fields of the same names.
-pub(super) struct Parts {
-    pub(super) io: Io,
-    pub(super) gw: Gateway,
-    pub(super) dt: f64,
-    pub(super) stop_at: Option<u64>,
-    pub(super) tlog: Sink,
-    pub(super) record: Option<Vec<u8>>,
-    pub(super) vehicle: u8,
-    pub(super) replay: Vec<Input>,
-    pub(super) replaying: bool,
-    pub(super) params: ParamStore,
-    pub(super) boot_warnings: Vec<String>,
-    pub(super) stop: Rc<Cell<bool>>,
     pub(super) logs: log_server::LogServer,
+    /// The viewer feed's link (it gets its streams only, no events).
     pub(super) feed: Option<usize>,
 }
 
 impl Net {
-    /// The shell of these parts, before its first tick.
-    pub(super) fn new(p: Parts) -> Net {
-        Net {
-            io: p.io,
-            reading: RoundRobin::default(),
-            gw: p.gw,
-            dt: p.dt,
-            stop_at: p.stop_at,
-            until: None,
-            timing: Timing::default(),
-            tlog: p.tlog,
-            record: p.record,
-            vehicle: p.vehicle,
-            replay: p.replay.into_iter().peekable(),
-            replaying: p.replaying,
-            params: p.params,
-            boot_warnings: p.boot_warnings,
-            step: 0,
-            stop: p.stop,
-            diverged: None,
-            logs: p.logs,
-            feed: p.feed,
-        }
-    }
-
     /// Ends the links' tasks (see [`Io::close`]).
     pub fn close_links(&mut self) {
         self.io.close();

@@ -244,17 +244,13 @@ impl Io {
             Ok(d) => Recv::Got(d),
             Err(TryRecvError::Empty) => Recv::Empty,
             Err(TryRecvError::Disconnected) => {
-                match std::mem::replace(&mut slot.port, Port::Closed) {
-                    Port::Stream { peer, .. } => {
-                        slot.rx = None;
-                        Recv::Closed(peer)
-                    }
-                    // A UDP reader never ends while the run lasts.
-                    other => {
-                        slot.port = other;
-                        Recv::Empty
-                    }
-                }
+                // A UDP reader never ends while the run lasts.
+                let Port::Stream { peer, .. } = slot.port else {
+                    return Recv::Empty;
+                };
+                slot.port = Port::Closed;
+                slot.rx = None;
+                Recv::Closed(peer)
             }
         }
     }
