@@ -9,6 +9,7 @@ import subprocess
 import time
 
 import omnigcs
+import pytest
 from omnigcs import MAV
 from omnigcs.units import latlon_to_ned, ned_to_latlon
 
@@ -23,6 +24,7 @@ def positions(link):
     return latlon_to_ned(gp.lat, gp.lon), gp.alt / 1e3
 
 
+@pytest.mark.serial
 def test_three_vehicles_of_one_process_fly_to_three_waypoints_at_the_same_time(start_sitl, take_off, tmp_path):
     sitl = start_sitl("--out", tmp_path / "fleet.csv", count=3)
     links = [sitl.connect(0, vehicle=k, timeout=5.0, verbose=False, log=True) for k in range(3)]

@@ -169,16 +169,6 @@ impl Gateway {
         Ok(())
     }
 
-    /// Our identity on MAVLink.
-    pub fn identity(&self) -> Identity {
-        self.id
-    }
-
-    /// How many links there are.
-    pub fn link_count(&self) -> usize {
-        self.links.len()
-    }
-
     /// Every link's streams start `phase` s later than t = 0 (a fleet's
     /// vehicles apart, so that their ticks do not all send at once).
     pub fn set_phase(&mut self, phase: f64) {
