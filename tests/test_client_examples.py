@@ -162,8 +162,10 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     """manual_control.py: takeoff, POSCTL (start_position_control), then
     random full sticks every 0.1 s for ever (ended after 40 s). The sticks
     move and turn it; whatever the draws, it stays under control: never
-    faster than REF_VEL_MAX and a margin, never into the ground. (At PX4's
-    MPC_MAN_Y_MAX of 150 deg/s it fell at up to 17 m/s: see table.rs.)"""
+    faster than REF_VEL_MAX and a margin, never near the ground. (At PX4's
+    MPC_MAN_Y_MAX of 150 deg/s it fell at up to 17 m/s: see table.rs; the
+    same sticks over 200 draws in simulation time: firmware-sim's
+    tests/sticks.rs.)"""
     seen = run_example(binary, "manual_control.py", timeout=40, runs_for_ever=True, mode="POSCTL")
     track, att = seen["track"], seen["attitude"]
     t0 = next(t for t, *_ in track if t > 10.0)  # the sticks' part, after the takeoff
@@ -171,8 +173,10 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     assert max(math.hypot(p[4], p[5]) for p in part) > 1.0, "the sticks moved it"
     turned = sum(abs(math.remainder(b[3] - a[3], math.tau)) for a, b in zip(att, att[1:]) if a[0] >= t0)
     assert turned > 1.0, turned
-    assert max(math.sqrt(p[4] ** 2 + p[5] ** 2 + p[6] ** 2) for p in part) < 4.5
-    assert max(p[3] for p in part) < -REST + 0.02, "not below its resting height"
+    fastest = max(part, key=lambda p: math.sqrt(p[4] ** 2 + p[5] ** 2 + p[6] ** 2))
+    assert math.sqrt(fastest[4] ** 2 + fastest[5] ** 2 + fastest[6] ** 2) < 4.5, (fastest, seen["texts"])
+    # The throttle's floor is 0.5 m above where it rests (FLOOR_CLEARANCE).
+    assert max(p[3] for p in part) < -REST - 0.3, "never near the ground"
     # The sticks were never lost while it ran; once it is ended, they are:
     # PX4's RC-loss failsafe (NAV_RCL_ACT 2) returns, and that comes last.
     texts = seen["texts"]

@@ -1,7 +1,7 @@
 """MANUAL_CONTROL in POSCTL, as PX4's position mode flies sticks, measured
 in vehicle time: forward and right along the heading at up to REF_VEL_MAX,
 the throttle about its centre a climb (MPC_Z_VEL_MAX_UP) or descent,
-never below home; the yaw stick a yaw rate (MPC_MAN_Y_MAX); centred sticks
+never lower than 0.5 m above home; the yaw stick a yaw rate (MPC_MAN_Y_MAX); centred sticks
 stop and hold; the extension axes s and t the body's pitch and roll (up to
 MPC_MAN_TILT_MAX); sticks lost for COM_RC_LOSS_T: NAV_RCL_ACT (return);
 out-of-range sticks refused with a text. MAVSDK's own manual_control.py is
@@ -69,10 +69,12 @@ def test_sticks_fly_posctl_as_px4s_position_mode(hover):
     assert abs(pos[-1].vz + 3.0) < 0.1, pos[-1].vz
     a = att[-1]
     assert abs(math.degrees(a.pitch) - 35.0) < 1.0 and abs(math.degrees(a.roll) + 17.5) < 1.0, a
-    # Zero throttle for long: down to home's height, not into the ground.
+    # Zero throttle for long: down to the floor 0.5 m above home's height
+    # (FLOOR_CLEARANCE), not onto the ground.
+    floor = home[2] - 0.5
     pos, _ = flown(sitl, 12.0, sticks(sitl, z=0))
-    assert max(m.z for m in pos) < home[2] + 0.02, max(m.z for m in pos)
-    assert abs(pos[-1].z - home[2]) < 0.05 and abs(pos[-1].vz) < 0.05
+    assert max(m.z for m in pos) < floor + 0.15, max(m.z for m in pos)
+    assert abs(pos[-1].z - floor) < 0.05 and abs(pos[-1].vz) < 0.05, pos[-1]
 
 
 def test_lost_sticks_return_and_bad_sticks_are_refused(hover):

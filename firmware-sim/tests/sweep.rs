@@ -49,14 +49,15 @@ fn shipped() -> Vec<(String, VehicleFile)> {
 /// rest is held to the bounds. Each must still fail (a known failure that
 /// passes is reported, to be taken off the list). All are the skewed
 /// octorotor (a tenth of the paper's inertia, so its rotors' reaction
-/// torques move it ten times as much): a residual turning of 0.1 to
-/// 0.9 rad/s with rotors sitting at their band's edge (0 reversals), or
-/// flipping back and forth (16) at roll 180, pitch 15.
+/// torques move it ten times as much): a residual turning of 0.01 to
+/// 0.55 rad/s with rotors sitting at their band's edge (0 reversals).
+/// (Roll 180, pitch 15, where rotors flipped back and forth, is still since
+/// a large shortfall changes sides within the dwell: omni-alloc's
+/// `Hysteresis::urgent`.)
 const KNOWN: &[(&str, [i32; 3], &str)] = &[
     ("skewed-octorotor", [150, -50, 0], "ideal"),
     ("skewed-octorotor", [45, 30, 0], "noisy"),
     ("skewed-octorotor", [180, -60, 0], "ideal"),
-    ("skewed-octorotor", [180, 15, 0], "ideal"),
     (
         "skewed-octorotor",
         [45, -30, 0],

@@ -48,15 +48,23 @@ pub struct Hysteresis {
     /// Weighted wrench error norm |W^1/2 (Y u - w)| the sides must lose,
     /// against the full box, for a change.
     pub gain: f64,
+    /// A loss this many times `gain` changes sides within the dwell too:
+    /// sides that cannot give the demand by that much push the vehicle
+    /// the wrong way while the dwell lasts (random full sticks every 0.1 s
+    /// kept 20 N of side force opposite to the demand for 2 s and lost
+    /// the vehicle; see firmware-sim's sticks test).
+    pub urgent: f64,
 }
 
 impl Default for Hysteresis {
     /// Dwell 300 allocations (0.3 s at 1 kHz); a gain of 0.5 (0.5 N
-    /// sideways, 0.16 N along z or 0.05 N m of torque at the default weights).
+    /// sideways, 0.16 N along z or 0.05 N m of torque at the default
+    /// weights); urgent at 10 times the gain (5 N sideways).
     fn default() -> Self {
         Hysteresis {
             dwell: 300,
             gain: 0.5,
+            urgent: 10.0,
         }
     }
 }
@@ -149,12 +157,12 @@ impl<const N: usize> Band<N> {
     }
 
     /// The sides of `u` where it is clear of the band, the current sides
-    /// elsewhere and for rotors that changed side less than the dwell ago:
-    /// the sides that would let a thrust like `u` run.
-    pub fn proposal(&self, u: &RotorVector<N>) -> [f64; N] {
+    /// elsewhere and (unless `urgent`) for rotors that changed side less
+    /// than the dwell ago: the sides that would let a thrust like `u` run.
+    pub fn proposal(&self, u: &RotorVector<N>, urgent: bool) -> [f64; N] {
         std::array::from_fn(|i| {
             let clear = u[i] >= self.delta_up[i] || u[i] <= -self.delta_down[i];
-            let may = self.may_change(i);
+            let may = !self.one_way[i] && (urgent || self.may_change(i));
             if self.one_way[i] {
                 1.0
             } else if (clear && may) || self.signs[i] == 0.0 {
@@ -230,7 +238,7 @@ mod tests {
         let (lo, hi) = v.thrust_limits();
         let full = (lo, hi);
         let u = RotorVector::<8>::from_fn(|i, _| if i % 2 == 0 { 3.0 } else { -0.01 });
-        let sides = b.proposal(&u);
+        let sides = b.proposal(&u, false);
         assert_eq!(sides, [1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0]);
         b.set_signs(sides);
         let (blo, bhi) = b.bounds(&full, b.signs());
@@ -249,7 +257,7 @@ mod tests {
         assert!((bhi[1] + edge).abs() < 1e-9);
         // Where u is inside the band the current side is kept.
         let near = RotorVector::<8>::repeat(0.1);
-        assert_eq!(b.proposal(&near), sides);
+        assert_eq!(b.proposal(&near, false), sides);
         assert!(b.inside(0, 0.1) && !b.inside(0, 0.3));
     }
 }

@@ -41,7 +41,7 @@ impl<const N: usize> Allocator<N> {
         self.sides_demand = Some(chosen);
         if !self.band.decided() {
             let u = self.pinv * (chosen - self.y * self.held_thrust) + self.held_thrust;
-            let sides = self.band.proposal(&u);
+            let sides = self.band.proposal(&u, false);
             self.set_sides(sides);
         }
         if self.held.iter().zip(&self.failed).any(|(h, f)| *h && !*f) {
@@ -76,10 +76,14 @@ impl<const N: usize> Allocator<N> {
         if e <= tiny && !costly {
             return Ok(());
         }
-        if e > tiny && (2.0 * e).sqrt() - (2.0 * ef).sqrt() <= self.band.hysteresis.gain {
+        let loss = (2.0 * e).sqrt() - (2.0 * ef).sqrt();
+        let h = self.band.hysteresis;
+        if e > tiny && loss <= h.gain {
             return Ok(());
         }
-        let sides = self.band.proposal(&uf);
+        let sides = self
+            .band
+            .proposal(&uf, e > tiny && loss > h.urgent * h.gain);
         if sides != *self.band.signs() {
             self.set_sides(sides);
             return Ok(());

@@ -6,7 +6,8 @@
 //! axes (MANUAL_CONTROL `s` and `t`) are the body's pitch and roll, up to
 //! MPC_MAN_TILT_MAX, independent of the path; without them the tilt held
 //! when the sticks took over is kept. The throttle stick does not take the
-//! vehicle below home's height (land with NAV_LAND).
+//! vehicle lower than [`FLOOR_CLEARANCE`] above home's height (land with
+//! NAV_LAND).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -16,6 +17,13 @@ use crate::topics::Targets;
 
 /// Stick deflection that counts as centred (PX4's MPC_HOLD_DZ).
 const DEADZONE: f64 = 0.1;
+
+/// How far above home's height (where it rests on the ground there) the
+/// throttle stick's descent ends, m. At home's height itself the vehicle
+/// touched the ground, and with the sticks asking for a side speed or a
+/// turn there, ground friction held it while its errors grew: it left the
+/// ground wound up, at up to 9 m/s (random full sticks, 200 draws).
+pub const FLOOR_CLEARANCE: f64 = 0.5;
 
 /// One stick input: axes -1..1 (throttle 0..1, centred at 0.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,11 +104,18 @@ impl Manual {
         let climb = if throttle > 0.0 { l.climb } else { l.descent };
         let (fwd, right) = (shaped(s.forward) * l.speed, shaped(s.right) * l.speed);
         let (sin, cos) = self.yaw.sin_cos();
-        // Never below home's height: the descent tapers to it, so that the
-        // reference does not sink into the ground under a vehicle resting
-        // there (its position error would wind the loops up).
-        let above_floor = (c.home.z - c.reference_position.z).max(0.0);
-        let down = (-throttle * climb).min(above_floor * c.settings.position_omega);
+        // Never below the floor: a descent tapers to it, at half the
+        // reference's bandwidth (with the reference's own velocity lag of
+        // 1/(2 omega) that is critically damped: at the full bandwidth it
+        // overshot by 0.13 m and stayed there), and from below it the
+        // stick held down climbs back to it. A centred stick below it (on
+        // the ground) holds.
+        let above_floor = c.home.z - FLOOR_CLEARANCE - c.reference_position.z;
+        let down = if throttle < 0.0 {
+            (-throttle * climb).min(above_floor * 0.5 * c.settings.position_omega)
+        } else {
+            -throttle * climb
+        };
         let v = Vector3::new(fwd * cos - right * sin, fwd * sin + right * cos, down);
         if v == Vector3::zeros() {
             if !self.holding {
@@ -200,20 +215,34 @@ mod tests {
         let mut c = context(&e, 0.0, Vector3::zeros());
         let mut m = Manual::start(&c);
         let mut t = Targets::default();
-        // 0.2 m above home: the full descent tapers to 0.2 x omega (0.6 m/s).
-        c.home = c.reference_position + Vector3::new(0.0, 0.0, 0.2);
+        // 0.2 m above the floor: the full descent tapers to 0.2 x omega / 2
+        // (0.3 m/s).
+        c.home = c.reference_position + Vector3::new(0.0, 0.0, 0.2 + FLOOR_CLEARANCE);
         m.step(&sticks(0.0, 0.0, 0.0, 0.0), &LIMITS, &c, &mut t);
         let Translation::Velocity(v) = t.translation else {
             panic!()
         };
-        assert!((v.z - 0.6).abs() < 1e-9, "{v}");
-        // At or below home: none, though the stick asks for it.
-        c.home = c.reference_position;
+        assert!((v.z - 0.3).abs() < 1e-9, "{v}");
+        // At the floor: none, though the stick asks for it.
+        c.home = c.reference_position + Vector3::new(0.0, 0.0, FLOOR_CLEARANCE);
         m.step(&sticks(0.5, 0.0, 0.0, 0.0), &LIMITS, &c, &mut t);
         let Translation::Velocity(v) = t.translation else {
             panic!()
         };
         assert_eq!(v.z, 0.0);
+        // 0.1 m below it, the stick held down climbs back (0.15 m/s); centred
+        // there (on the ground, say), it holds.
+        c.home = c.reference_position + Vector3::new(0.0, 0.0, FLOOR_CLEARANCE - 0.1);
+        m.step(&sticks(0.0, 0.0, 0.0, 0.0), &LIMITS, &c, &mut t);
+        let Translation::Velocity(v) = t.translation else {
+            panic!()
+        };
+        assert!((v.z + 0.15).abs() < 1e-9, "{v}");
+        m.step(&sticks(0.0, 0.0, 0.5, 0.0), &LIMITS, &c, &mut t);
+        assert!(
+            matches!(t.translation, Translation::Position { .. }),
+            "{t:?}"
+        );
     }
 
     #[test]

@@ -20,7 +20,7 @@ use crate::params::{self, Params};
 use crate::setpoint::{Rotation, Setpoint, Translation};
 use crate::topics::{Log, Mode, Targets};
 
-pub use manual::{Manual, StickLimits, Sticks};
+pub use manual::{Manual, StickLimits, Sticks, FLOOR_CLEARANCE};
 pub use mission::MissionExecutor;
 pub use orbit::{Orbit, OrbitRequest, YawBehaviour};
 pub use rtl::{ReturnType, Rtl};
