@@ -187,8 +187,9 @@ fn the_client_examples_random_sticks_never_lose_the_vehicle() {
 }
 
 /// Open (ARCHITECTURE.md, Known gaps): every axis at once, drawn anew
-/// every 0.1 s, loses the vehicle in 8 of these 30 draws with the banded
-/// drives (up to 20 m/s, into the ground), none with ideal ones.
+/// every 0.1 s, with the banded drives 8 of these 30 draws break the
+/// bounds (7 drift 1.0-3.5 m from the reference, one is lost: 20 m/s into
+/// the ground); none with ideal drives.
 #[test]
 #[ignore = "open: combined full sticks lose it with banded drives (Known gaps)"]
 fn a_pilots_random_combined_sticks_never_lose_the_vehicle() {
