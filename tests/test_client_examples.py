@@ -162,10 +162,9 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     """manual_control.py: takeoff, POSCTL (start_position_control), then
     random full sticks every 0.1 s for ever (ended after 40 s). The sticks
     move and turn it; whatever the draws, it stays under control: never
-    faster than REF_VEL_MAX and a margin, never near the ground. (At PX4's
-    MPC_MAN_Y_MAX of 150 deg/s it fell at up to 17 m/s: see table.rs; the
-    same sticks over 200 draws in simulation time: firmware-sim's
-    tests/sticks.rs.)"""
+    faster than REF_VEL_MAX and a margin, never near the ground (the same
+    sticks over 200 draws in simulation time: firmware-sim's
+    tests/sticks.rs)."""
     seen = run_example(binary, "manual_control.py", timeout=40, runs_for_ever=True, mode="POSCTL")
     track, att = seen["track"], seen["attitude"]
     t0 = next(t for t, *_ in track if t > 10.0)  # the sticks' part, after the takeoff

@@ -50,7 +50,10 @@ def test_sticks_fly_posctl_as_px4s_position_mode(hover):
     rest = pos[-1]
     assert math.hypot(rest.vx, rest.vy) < 0.02
     assert max(math.hypot(m.x - rest.x, m.y - rest.y) for m in pos[len(pos) * 3 // 4:]) < 0.02
-    # Full yaw stick for 2 s: MPC_MAN_Y_MAX (45 deg/s), clockwise, in place.
+    # Full yaw stick for 2 s: MPC_MAN_Y_MAX (set to 45 deg/s here; PX4's
+    # 150 by default), clockwise, in place; the turn starts and stops at
+    # REF_MAN_ANGACC (3 rad/s^2), so it lags by as much as it overshoots.
+    assert sitl.param_set("MPC_MAN_Y_MAX", 45.0)[0] == 45.0
     before = sitl.recv("ATTITUDE", fresh=True).yaw
     pos, att = flown(sitl, 2.0, sticks(sitl, r=1000))
     turned = math.degrees(sum(math.remainder(b.yaw - a.yaw, math.tau) for a, b in zip(att, att[1:])))

@@ -1,15 +1,18 @@
 //! POSCTL under random full sticks, as MAVSDK's own manual_control.py flies
-//! it (take off, then one of its nine stick sets every 0.1 s, for ever):
-//! over many draws, with and without sensor noise, in simulation time, the
-//! vehicle stays under control. Never faster than the sticks' speeds allow
-//! (REF_VEL_MAX sideways, MPC_Z_VEL_MAX_UP up: 4.24 m/s together), never
-//! far from its reference, never lower than the throttle's floor.
+//! it (take off, then one of its nine stick sets every 0.1 s, for ever),
+//! and as a pilot might (every axis at once, the extension axes tilting the
+//! body too, drawn anew every 0.1 s): over many draws, with and without
+//! sensor noise, in simulation time, the vehicle stays under control.
+//! Never faster than the sticks' speeds allow (REF_VEL_MAX sideways,
+//! MPC_Z_VEL_MAX_UP up: 4.24 m/s together), never far from its
+//! reference, never lower than the throttle's floor.
 //!
 //! Before the allocator's urgent side change and the floor's clearance, 10
 //! of these 200 draws of the example's sticks were lost (up to 14 m/s and
 //! 15 m from the reference): sides kept for their dwell pushed the vehicle
-//! the wrong way, or the ground held it while its errors grew. Sticks on
-//! every axis at once (a pilot's) are open work: the ignored test.
+//! the wrong way, or the ground held it while its errors grew. Before
+//! POSCTL's own accelerations (MPC_ACC_HOR, REF_MAN_ANGACC) the pilot's
+//! sticks lost every draw with the extension axes, and 8 of 30 without.
 
 use omni_control::navigator::{Sticks, FLOOR_CLEARANCE};
 use omni_control::{params::Params, Command, Mode};
@@ -140,7 +143,7 @@ fn pilot(d: &mut Draws) -> Sticks {
         right: d.axis(),
         throttle: 0.5 + 0.5 * d.axis(),
         yaw: d.axis(),
-        tilt: None,
+        tilt: Some((d.axis(), d.axis())),
     }
 }
 
@@ -186,14 +189,9 @@ fn the_client_examples_random_sticks_never_lose_the_vehicle() {
     sweep("example's sticks", 200, SensorConfig::default(), example);
 }
 
-/// Open (ARCHITECTURE.md, Known gaps): every axis at once, drawn anew
-/// every 0.1 s, with the banded drives 8 of these 30 draws break the
-/// bounds (7 drift 1.0-3.5 m from the reference, one is lost: 20 m/s into
-/// the ground); none with ideal drives.
 #[test]
-#[ignore = "open: combined full sticks lose it with banded drives (Known gaps)"]
-fn a_pilots_random_combined_sticks_never_lose_the_vehicle() {
-    sweep("pilot's sticks", 30, SensorConfig::default(), pilot);
+fn a_pilots_random_sticks_and_tilts_never_lose_the_vehicle() {
+    sweep("pilot's sticks", 60, SensorConfig::default(), pilot);
 }
 
 #[test]

@@ -296,6 +296,13 @@ impl<const N: usize> FlightController<N> {
         } else if let Some(v) = self.speed_override {
             pos.rate_max = v;
         }
+        let mut att = g.att;
+        if self.commander.mode == Mode::Hold {
+            // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
+            // sticks change what they ask at any moment, by any amount.
+            pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
+            att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
+        }
         let t = &mut self.navigator.targets;
         let force = match t.translation {
             Translation::Hold => {
@@ -324,9 +331,9 @@ impl<const N: usize> FlightController<N> {
             Rotation::Hold => t.rotation = Rotation::Attitude(self.att_ref.attitude),
             Rotation::Attitude(q) => {
                 let q = self.failover.clamp(&q, &g.failover, self.t, &mut self.log);
-                self.att_ref.to_attitude(&q, &g.att, dt)
+                self.att_ref.to_attitude(&q, &att, dt)
             }
-            Rotation::Rates(w) => self.att_ref.to_rates(&w, &g.att, dt),
+            Rotation::Rates(w) => self.att_ref.to_rates(&w, &att, dt),
             Rotation::Turning { attitude, rates } => {
                 let q = self
                     .failover
@@ -337,7 +344,7 @@ impl<const N: usize> FlightController<N> {
                 } else {
                     Vector3::zeros()
                 };
-                self.att_ref.to_turning(&q, &ff, &g.att, dt)
+                self.att_ref.to_turning(&q, &ff, &att, dt)
             }
         }
         let v = &self.vehicle;

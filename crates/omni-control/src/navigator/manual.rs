@@ -67,6 +67,20 @@ pub struct StickLimits {
     pub yaw_rate: f64,
     /// Body tilt at full extension axis (MPC_MAN_TILT_MAX), rad.
     pub tilt: f64,
+    /// Largest reference acceleration in POSCTL (MPC_ACC_HOR), m/s^2.
+    pub accel: f64,
+    /// Largest reference angular acceleration in POSCTL (REF_MAN_ANGACC),
+    /// rad/s^2.
+    pub angular_accel: f64,
+}
+
+/// Where a stop from the reference's velocity comes to rest (world NED,
+/// m): a critically damped stop's v / omega, or, where POSCTL's
+/// acceleration limit is the longer way, v |v| / (2 a).
+pub fn stop_point(c: &NavContext) -> Vector3<f64> {
+    let v = c.reference_velocity;
+    let time = (1.0 / c.settings.position_omega).max(v.norm() / (2.0 * c.settings.sticks.accel));
+    c.reference_position + v * time
 }
 
 /// A stick's deflection beyond the dead zone, rescaled to -1..1.
@@ -119,9 +133,7 @@ impl Manual {
         let v = Vector3::new(fwd * cos - right * sin, fwd * sin + right * cos, down);
         if v == Vector3::zeros() {
             if !self.holding {
-                // Where a critically damped stop from here comes to rest.
-                let stop = c.reference_position + c.reference_velocity / c.settings.position_omega;
-                t.translation = Translation::hold_at(stop);
+                t.translation = Translation::hold_at(stop_point(c));
                 self.holding = true;
             }
         } else {
@@ -155,6 +167,8 @@ mod tests {
         descent: 1.5,
         yaw_rate: 2.6,
         tilt: 0.6,
+        accel: 3.0,
+        angular_accel: 3.0,
     };
 
     fn context(e: &Estimate, yaw: f64, velocity: Vector3<f64>) -> NavContext<'_> {

@@ -92,6 +92,8 @@ impl NavSettings {
                 descent: p.get(params::MPC_Z_VEL_MAX_DN),
                 yaw_rate: p.get(params::MPC_MAN_Y_MAX).to_radians(),
                 tilt: p.get(params::MPC_MAN_TILT_MAX).to_radians(),
+                accel: p.get(params::MPC_ACC_HOR),
+                angular_accel: p.get(params::REF_MAN_ANGACC),
             },
         }
     }
@@ -147,8 +149,7 @@ impl Navigator {
             }
             (None, manual @ Some(_)) => {
                 *manual = None;
-                let stop = c.reference_position + c.reference_velocity / c.settings.position_omega;
-                t.translation = Translation::hold_at(stop);
+                t.translation = Translation::hold_at(manual::stop_point(c));
                 t.rotation = Rotation::Attitude(c.reference_attitude);
             }
             (None, None) => {}
