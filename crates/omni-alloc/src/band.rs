@@ -162,7 +162,7 @@ impl<const N: usize> Band<N> {
     pub fn proposal(&self, u: &RotorVector<N>, urgent: bool) -> [f64; N] {
         std::array::from_fn(|i| {
             let clear = u[i] >= self.delta_up[i] || u[i] <= -self.delta_down[i];
-            let may = !self.one_way[i] && (urgent || self.may_change(i));
+            let may = urgent || self.may_change(i);
             if self.one_way[i] {
                 1.0
             } else if (clear && may) || self.signs[i] == 0.0 {

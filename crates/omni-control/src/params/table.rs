@@ -92,14 +92,13 @@ parameters! {
     NAV_RCL_ACT: i32 = 2, [0, 3], "", "on stick input lost in POSCTL: 0 none, 1 hold, 2 return, 3 land";
     MPC_Z_VEL_MAX_UP: f64 = 3.0, [0.5, 8.0], "m/s", "climb rate at full throttle stick (POSCTL)";
     MPC_Z_VEL_MAX_DN: f64 = 1.5, [0.5, 4.0], "m/s", "descent rate at zero throttle stick (POSCTL)";
-    // PX4's default. At REF_ACC_MAX (6) sticks on every axis at once,
-    // drawn anew every 0.1 s, drove 8 of 30 draws 1-30 m off the reference
-    // (one into the ground); at 3, none past 0.09 m (firmware-sim's
-    // tests/sticks.rs).
+    // POSCTL's own accelerations (MPC_ACC_HOR is PX4's, at its default):
+    // sticks on every axis at once, drawn anew every 0.1 s, at the auto
+    // modes' REF_ACC_MAX and REF_ANGACC_MAX drove 8 of 30 draws 1-30 m off
+    // the reference (one into the ground), and with the extension axes too
+    // lost all 30 (saturated 90-99 % of the time); at these, 60 such draws
+    // stay within 0.53 m (firmware-sim's tests/sticks.rs).
     MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding)";
-    // With the extension axes drawn anew every 0.1 s too, REF_ANGACC_MAX
-    // (8) lost all 30 draws (saturated 90-99 % of the time); at 3, none
-    // went past 0.12 m from the reference.
     REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
     // at 150 deg/s stay within 0.44 m of the reference (270 draws); at
