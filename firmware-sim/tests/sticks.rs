@@ -154,8 +154,10 @@ fn sweep(label: &str, draws: u64, sensors: SensorConfig, stick: fn(&mut Draws) -
         turned: f64::INFINITY,
         ..Figures::default()
     };
+    let mut slowest = f64::INFINITY;
     for seed in 0..draws {
         let f = fly(seed, sensors, stick);
+        slowest = slowest.min(f.speed);
         // 3 m/s sideways and 3 m/s up at once is 4.24 m/s.
         assert!(f.speed < 4.5, "{label} seed {seed}: {f:?}");
         assert!(f.error < 1.0, "{label} seed {seed}: {f:?}");
@@ -165,17 +167,23 @@ fn sweep(label: &str, draws: u64, sensors: SensorConfig, stick: fn(&mut Draws) -
             f.lowest > FLOOR_CLEARANCE - 0.03,
             "{label} seed {seed}: {f:?}"
         );
-        assert!(f.turned.abs() > 0.0, "{label} seed {seed}: {f:?}");
+        // The sticks did move and turn it (the least measured: 0.86 m/s at
+        // its fastest, 6.2 rad turned: a draw's sticks may change too often
+        // for MPC_ACC_HOR to reach 1 m/s).
+        assert!(
+            f.speed > 0.3 && f.turned > 1.0,
+            "{label} seed {seed}: {f:?}"
+        );
         worst.speed = worst.speed.max(f.speed);
         worst.error = worst.error.max(f.error);
         worst.lowest = worst.lowest.min(f.lowest);
         worst.saturated = worst.saturated.max(f.saturated);
-        worst.turned = worst.turned.min(f.turned.abs());
+        worst.turned = worst.turned.min(f.turned);
     }
     println!(
         "{label}: {draws} draws: largest speed {:.2} m/s, largest error {:.3} m, \
          lowest {:.3} m above the resting height, saturated at most {:.0} % of the time, \
-         turned at least {:.2} rad",
+         turned at least {:.2} rad, fastest at least {slowest:.2} m/s",
         worst.speed,
         worst.error,
         worst.lowest,
