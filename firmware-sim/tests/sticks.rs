@@ -8,11 +8,12 @@
 //! reference, never lower than the throttle's floor.
 //!
 //! Before the allocator's urgent side change and the floor's clearance, 10
-//! of these 200 draws of the example's sticks were lost (up to 14 m/s and
-//! 15 m from the reference): sides kept for their dwell pushed the vehicle
-//! the wrong way, or the ground held it while its errors grew. Before
-//! POSCTL's own accelerations (MPC_ACC_HOR, REF_MAN_ANGACC) the pilot's
-//! sticks lost every draw with the extension axes, and 8 of 30 without.
+//! of these 200 draws of the example's sticks left these bounds, 4 of them
+//! lost (9-14 m/s, up to 15 m from the reference): sides kept for their
+//! dwell pushed the vehicle the wrong way, or the ground held it while its
+//! errors grew. Before POSCTL's own accelerations (MPC_ACC_HOR,
+//! REF_MAN_ANGACC) the pilot's sticks lost every draw with the extension
+//! axes, and 8 of 30 without left the bounds.
 
 use omni_control::navigator::{Sticks, FLOOR_CLEARANCE};
 use omni_control::{params::Params, Command, Mode};

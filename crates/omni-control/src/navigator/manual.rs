@@ -22,7 +22,8 @@ const DEADZONE: f64 = 0.1;
 /// throttle stick's descent ends, m. At home's height itself the vehicle
 /// touched the ground, and with the sticks asking for a side speed or a
 /// turn there, ground friction held it while its errors grew: it left the
-/// ground wound up, at up to 9 m/s (random full sticks, 200 draws).
+/// ground wound up, at up to 9 m/s (random full sticks, 200 draws; 6 m/s
+/// with the allocator's urgent side change).
 pub const FLOOR_CLEARANCE: f64 = 0.5;
 
 /// One stick input: axes -1..1 (throttle 0..1, centred at 0.5).
