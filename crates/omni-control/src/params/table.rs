@@ -101,9 +101,10 @@ parameters! {
     MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding)";
     REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
-    // at 150 deg/s stay within 0.44 m of the reference (270 draws); at
-    // REF_ACC_MAX and REF_ANGACC_MAX they lost 114 of 200 draws of MAVSDK's
-    // manual_control.py's sticks, and the default was 45 for it.
+    // at 150 deg/s stay within 0.53 m of the reference (tests/sticks.rs,
+    // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of
+    // MAVSDK's manual_control.py's sticks left those bounds (up to 22 m/s),
+    // and the default was 45 for it.
     MPC_MAN_Y_MAX: f64 = 150.0, [0.0, 400.0], "deg/s", "yaw rate at full yaw stick (POSCTL)";
     MPC_MAN_TILT_MAX: f64 = 35.0, [0.0, 90.0], "deg", "body roll or pitch at full extension axis (MANUAL_CONTROL s, t)";
     // What QGroundControl's PX4 plugin reads at connect to show a vehicle
