@@ -4,6 +4,7 @@
 // `!(x > 0.0)` is deliberate throughout: it refuses NaN along with the rest.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod campaign;
 pub mod failure_sweep;
 pub mod flight_log;
 pub mod harness;

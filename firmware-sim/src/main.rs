@@ -1,5 +1,7 @@
 //! `omni-sitl`: the octorotor SITL's command line.
 
+mod campaign_cli;
+
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -74,6 +76,10 @@ enum Command {
     /// CA_ROTORi_PX..AZ, CT, KM, CA_R_REV in an airframe script or a QGC
     /// parameter file) and what PX4 does not store.
     Px4Vehicle(Px4Args),
+    /// Fly a scenario many times with what is uncertain drawn at random
+    /// (mass, inertia, rotors, a failure, a push, parameters), on every
+    /// core; judge each run and summarise.
+    Campaign(campaign_cli::CampaignArgs),
 }
 
 /// `omni-sitl px4-vehicle`'s options.
@@ -254,6 +260,7 @@ fn run(command: Command) -> anyhow::Result<()> {
             with_rotor_count!(n, N => firmware_sim::report::analyze::<N>(&file, json, plot.as_deref()), Err(file.unsupported_count().into()))
         }
         Command::Px4Vehicle(args) => px4_vehicle(args),
+        Command::Campaign(args) => campaign_cli::campaign(args),
     }
 }
 

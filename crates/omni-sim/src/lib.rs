@@ -61,9 +61,22 @@ impl<const N: usize> Tick<N> {
         sensors: SensorConfig,
         params: Params,
     ) -> Result<Tick<N>, PlantError> {
-        let plant = Plant::new(vehicle.clone(), plant, initial)?;
+        Tick::with_model(vehicle, vehicle, plant, initial, sensors, params)
+    }
+
+    /// As [`Tick::new`], with the plant flying `truth` while the controller
+    /// believes `model` (a campaign's drawn errors of mass, inertia, rotors).
+    pub fn with_model(
+        truth: &Vehicle<N>,
+        model: &Vehicle<N>,
+        plant: PlantConfig,
+        initial: State<N>,
+        sensors: SensorConfig,
+        params: Params,
+    ) -> Result<Tick<N>, PlantError> {
+        let plant = Plant::new(truth.clone(), plant, initial)?;
         let mut sensors = Sensors::new(sensors, plant.config().dt);
-        let mut fc = FlightController::new(vehicle, params);
+        let mut fc = FlightController::new(model, params);
         let reading = sensors.sample(&plant);
         fc.step(&reading);
         Ok(Tick {

@@ -518,6 +518,7 @@ impl<const N: usize> Scenario<N> {
             log_every,
             actuation: raw.wrench_actuation,
             vehicle,
+            truth: None,
             initial,
             stages,
             events,

@@ -339,10 +339,13 @@ impl<'a, const N: usize> Flight<'a, N> {
     /// The scenario at its start (nothing flown yet).
     pub fn new(scenario: &'a Scenario<N>, sink: Option<&'a mut dyn FnMut(&Row<N>)>) -> Self {
         let s = scenario;
-        let tick = match Tick::new(&s.vehicle, s.plant, s.initial, s.sensors, s.params.clone()) {
-            Ok(t) => t,
-            Err(e) => unreachable!("validated at load: {e}"),
-        };
+        let truth = s.truth.as_ref().unwrap_or(&s.vehicle);
+        let (plant, initial, sensors) = (s.plant, s.initial, s.sensors);
+        let tick =
+            match Tick::with_model(truth, &s.vehicle, plant, initial, sensors, s.params.clone()) {
+                Ok(t) => t,
+                Err(e) => unreachable!("validated at load: {e}"),
+            };
         let mut log = Log {
             sink,
             frame: s.frame,

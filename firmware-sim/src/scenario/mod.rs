@@ -99,8 +99,11 @@ pub struct Scenario<const N: usize = 8> {
     pub log_every: u64,
     /// How wrench stages act.
     pub actuation: Actuation,
-    /// The vehicle flown.
+    /// The vehicle flown, as the flight controller knows it.
     pub vehicle: Vehicle<N>,
+    /// The vehicle the plant flies when it differs from `vehicle` (a
+    /// campaign's drawn mass, inertia or rotor errors); None: the same.
+    pub truth: Option<Vehicle<N>>,
     /// Initial state (NED/FRD).
     pub initial: State<N>,
     /// Stages in order.
@@ -151,6 +154,7 @@ impl<const N: usize> Scenario<N> {
             actuation: Actuation::default(),
             initial: State::resting(&vehicle),
             vehicle,
+            truth: None,
             stages: vec![Stage {
                 name: "run".into(),
                 steps,
