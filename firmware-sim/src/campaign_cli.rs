@@ -147,7 +147,7 @@ fn finish<const N: usize>(
             .filter(|r| !r.passed())
         {
             let path = out.join(format!("worst-run-{}.csv", r.run));
-            let again = fly_csv(c, r.run, &path)?;
+            let (again, _) = fly_csv(c, r.run, &path)?;
             if &again != r {
                 bail!(
                     "run {} flown again differs from its row: {again:?} against {r:?}",
@@ -167,25 +167,35 @@ fn finish<const N: usize>(
     Ok(())
 }
 
-/// Flies run `k` writing its CSV.
-fn fly_csv<const N: usize>(c: &Campaign<N>, k: u64, path: &Path) -> anyhow::Result<RunRow> {
+/// Flies run `k` writing its CSV: its row and what the controller said.
+fn fly_csv<const N: usize>(
+    c: &Campaign<N>,
+    k: u64,
+    path: &Path,
+) -> anyhow::Result<(RunRow, Vec<(f64, String)>)> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut w = firmware_sim::run::recorder::Output::create(path)?;
     w.write_all(format!("{}\n", scenario::csv_header(N)).as_bytes());
     let mut sink = |row: &scenario::Row<N>| w.write_all(format!("{}\n", row.csv()).as_bytes());
-    let row = c.fly(k, Some(&mut sink)).map_err(anyhow::Error::msg)?;
+    let flown = c.fly(k, Some(&mut sink)).map_err(anyhow::Error::msg)?;
     w.finish()?;
-    row.ok_or_else(|| anyhow::anyhow!("run {k} cut off by a signal"))
+    flown.ok_or_else(|| anyhow::anyhow!("run {k} cut off by a signal"))
 }
 
 fn one<const N: usize>(c: &Campaign<N>, k: u64, csv: PathBuf) -> anyhow::Result<()> {
     if k >= c.runs {
         bail!("--run {k}: the campaign has runs 0 to {}", c.runs - 1);
     }
-    let row = fly_csv(c, k, &csv)?;
+    let (row, events) = fly_csv(c, k, &csv)?;
     println!("{}", serde_json::to_string(&row)?);
+    for (v, d) in c.varied.iter().zip(&row.drawn) {
+        println!("  {:<24} {d}", v.column);
+    }
+    for (t, text) in &events {
+        println!("  [{t:7.3} s] {text}");
+    }
     println!(
         "run {k}: {} ({})",
         if row.passed() { "passed" } else { "failed" },

@@ -110,12 +110,14 @@ impl<const N: usize> Campaign<N> {
         }
     }
 
-    /// Flies run `k`, each logged row to `sink`; None if a signal cut it off.
+    /// Flies run `k`, each logged row to `sink`: its row and what the
+    /// controller said (time s, text); None if a signal cut it off.
+    #[allow(clippy::type_complexity)]
     pub fn fly(
         &self,
         k: u64,
         sink: Option<&mut dyn FnMut(&Row<N>)>,
-    ) -> Result<Option<RunRow>, String> {
+    ) -> Result<Option<(RunRow, Vec<(f64, String)>)>, String> {
         let (s, drawn) = self.scenario(k)?;
         let c = &self.criteria;
         let mut judge = Judge::new(self.land_at(), (c.crash_speed, c.crash_tilt));
@@ -127,13 +129,15 @@ impl<const N: usize> Campaign<N> {
         if crate::signals::stop_requested() {
             return Ok(None);
         }
+        let events = std::mem::take(&mut judge.inner.events);
         let figures = judge.finish(&tick);
         let broken = c.broken(&figures).into_iter().map(String::from).collect();
-        Ok(Some(RunRow {
+        let row = RunRow {
             run: k,
             drawn,
             figures,
             broken,
-        }))
+        };
+        Ok(Some((row, events)))
     }
 }

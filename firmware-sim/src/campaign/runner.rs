@@ -38,7 +38,7 @@ pub fn fly_runs<const N: usize>(
                 if k >= end || crate::signals::stop_requested() {
                     break;
                 }
-                let row = c.fly(k, None);
+                let row = c.fly(k, None).map(|r| r.map(|(row, _)| row));
                 let stop = !matches!(row, Ok(Some(_)));
                 if tx.send(row).is_err() || stop {
                     break;

@@ -79,6 +79,7 @@ struct RawStage {
     setpoint: Option<RawSetpoint>,
     command: Option<RawCommand>,
     altitude: Option<Finite>,
+    mission: Option<String>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq, Default)]
@@ -159,6 +160,8 @@ struct Src<'a> {
     origin: &'a str,
     frame: Frame,
     dt: f64,
+    /// The scenario's folder: relative paths in it start there.
+    dir: Option<&'a Path>,
 }
 
 impl Src<'_> {
@@ -287,17 +290,36 @@ impl Src<'_> {
         Ok(initial)
     }
 
-    /// Stage `k`.
-    fn stage(&self, k: usize, s: &RawStage) -> Result<Stage, FileError> {
+    /// A mission stage's `.plan` file (relative to the scenario's folder).
+    fn mission(
+        &self,
+        field: &str,
+        file: &str,
+        home: (&Params, f64),
+    ) -> Result<StageKind, FileError> {
+        let path = self
+            .dir
+            .map_or_else(|| Path::new(file).to_path_buf(), |d| d.join(file));
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| self.err(field, format!("cannot read {}: {e}", path.display())))?;
+        let plan = super::plan::read(&text, home.0, home.1)
+            .map_err(|e| self.err(field, format!("{}: {e}", path.display())))?;
+        Ok(StageKind::Mission(plan))
+    }
+
+    /// Stage `k` (`home`: the parameters and home's NED z, m, a mission's
+    /// positions are converted with).
+    fn stage(&self, k: usize, s: &RawStage, home: (&Params, f64)) -> Result<Stage, FileError> {
         let steps = self.steps(&format!("stages[{k}].duration"), s.duration.0)?;
         let field = |f: &str| format!("stages[{k}].{f}");
         let kinds = [
             s.wrench.is_some(),
             s.setpoint.is_some(),
             s.command.is_some(),
+            s.mission.is_some(),
         ];
         if kinds.iter().filter(|x| **x).count() != 1 {
-            let msg = "a stage holds exactly one of `wrench = { force, torque }`, `setpoint = { .. }`, `command = \"..\"`";
+            let msg = "a stage holds exactly one of `wrench = { force, torque }`, `setpoint = { .. }`, `command = \"..\"`, `mission = \"FILE.plan\"`";
             return Err(self.err(&format!("stages[{k}]"), msg.into()));
         }
         if s.altitude.is_some() && s.command != Some(RawCommand::Takeoff) {
@@ -318,6 +340,8 @@ impl Src<'_> {
                 return Err(self.err(&field("setpoint"), msg));
             }
             StageKind::Setpoint(setpoint)
+        } else if let Some(file) = &s.mission {
+            self.mission(&field("mission"), file, home)?
         } else {
             command(s)
         };
@@ -442,6 +466,7 @@ pub fn rotor_count(path: &Path) -> Result<usize, FileError> {
         origin: &origin,
         frame: raw.frame,
         dt: 0.001,
+        dir: path.parent(),
     };
     Ok(s.vehicle_file(&raw, path.parent())?.rotor_count())
 }
@@ -473,6 +498,7 @@ impl<const N: usize> Scenario<N> {
             origin,
             frame: raw.frame,
             dt,
+            dir,
         };
         s.within(
             "dt",
@@ -496,7 +522,13 @@ impl<const N: usize> Scenario<N> {
         if raw.stages.is_empty() {
             return Err(s.err("stages", "a scenario needs at least one stage".into()));
         }
-        let stages = raw.stages.iter().enumerate().map(|(k, st)| s.stage(k, st));
+        let params = s.params(&raw)?;
+        let home = (&params, initial.position.z);
+        let stages = raw
+            .stages
+            .iter()
+            .enumerate()
+            .map(|(k, st)| s.stage(k, st, home));
         let stages = stages.collect::<Result<Vec<_>, _>>()?;
         let events = raw.events.iter().enumerate().map(|(k, e)| s.event(k, e, N));
         let mut events = events.collect::<Result<Vec<_>, _>>()?;
@@ -522,7 +554,7 @@ impl<const N: usize> Scenario<N> {
             initial,
             stages,
             events,
-            params: s.params(&raw)?,
+            params,
             sensors: SensorConfig { seed, ..sensors },
             fleet: super::fleet::seats(&raw.fleet, raw.frame, |f, m| s.err(f, m))?,
         })

@@ -242,6 +242,14 @@ fn begin<const N: usize>(
             d.stream = Some(*sp);
         }
         StageKind::Command(c) => give(tick.controller_mut(), c.clone(), shell, t),
+        StageKind::Mission(plan) => {
+            let fc = tick.controller_mut();
+            give(fc, Command::UploadMission(plan.clone()), shell, t);
+            if !fc.armed() {
+                give(fc, Command::Arm { force: false }, shell, t);
+            }
+            give(fc, Command::StartMission, shell, t);
+        }
         StageKind::Wait => {}
     }
     d

@@ -7,7 +7,8 @@
 //! through the flight controller), `setpoint` (streamed to the flight
 //! controller in OFFBOARD; arms it first if needed) and `command` (arm,
 //! takeoff, land, rtl, hold, disarm: given once, then the controller flies;
-//! wait: nothing, the controller goes on). Event kinds: `disturbance` (an
+//! wait: nothing, the controller goes on) and `mission` (a QGroundControl
+//! `.plan` uploaded and started, [`plan`]). Event kinds: `disturbance` (an
 //! external wrench starts, replaces the previous one, or stops when zero),
 //! `rotor_failure` and `rotor_repair` (1-based rotor). The file format is
 //! read in [`file`]; the loop is [`fly`].
@@ -15,6 +16,7 @@
 mod file;
 pub mod fleet;
 mod fly;
+pub mod plan;
 
 use omni_control::params::Params;
 use omni_control::setpoint::Setpoint;
@@ -51,6 +53,9 @@ pub enum StageKind {
     Setpoint(Setpoint),
     /// A command given to the flight controller at the stage's start.
     Command(Command),
+    /// A mission (a `.plan` file's) uploaded and started at the stage's
+    /// start, arming first if needed; the controller flies it.
+    Mission(omni_control::mission::MissionPlan),
     /// Nothing: the controller goes on with what it was doing.
     Wait,
 }
