@@ -46,6 +46,21 @@ const BAD: &[(&str, &str, &str)] = &[
         "gravity",
         "in [0, 30]",
     ),
+    (
+        "[[stages]]\nduration = 1.0\ncommand = \"wait\"\n[wind]\nmean = [60.0, 0.0, 0.0]\n",
+        "wind.mean",
+        "at most 50 m/s",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\ncommand = \"wait\"\n[wind]\nturbulence = -1.0\n",
+        "wind.turbulence",
+        "in [0, 50] m/s",
+    ),
+    (
+        "[[stages]]\nduration = 1.0\ncommand = \"wait\"\n[vehicle_overrides]\nairframe_drag = { coefficient = [1.0, 1.0, 1.0], area = [0.1, 20.0, 0.1] }\n",
+        "vehicle_overrides.airframe_drag.area",
+        "in [0, 10] m^2",
+    ),
 ];
 
 #[test]

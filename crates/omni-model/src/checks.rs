@@ -160,7 +160,27 @@ pub(crate) fn check_scalars(spec: &VehicleSpec) -> Result<(), ModelError> {
     let b = spec.esc.band;
     check("esc_band", b, "in [0, 0.5)", (0.0..0.5).contains(&b))?;
     let d = spec.esc.reversal_delay;
-    within("esc_reversal_delay", d, 0.0, 1.0, "in [0, 1] s")
+    within("esc_reversal_delay", d, 0.0, 1.0, "in [0, 1] s")?;
+    let drag = &spec.airframe_drag;
+    for i in 0..3 {
+        let c = drag.coefficient[i];
+        within(
+            "airframe_drag.coefficient",
+            c,
+            0.0,
+            3.0,
+            "in [0, 3] on each axis",
+        )?;
+        let a = drag.area[i];
+        within(
+            "airframe_drag.area",
+            a,
+            0.0,
+            10.0,
+            "in [0, 10] m^2 on each axis",
+        )?;
+    }
+    Ok(())
 }
 
 /// The principal moments of a symmetric inertia: each in

@@ -12,7 +12,7 @@ use serde::{Deserialize, Deserializer};
 
 use crate::frame::Frame;
 use crate::propeller::Propeller;
-use crate::vehicle::{EscSpec, ModelError, RotorSpec, Spin, Vehicle, VehicleSpec};
+use crate::vehicle::{AirframeDrag, EscSpec, ModelError, RotorSpec, Spin, Vehicle, VehicleSpec};
 
 const PAPER_VEHICLE: &str = include_str!("../vehicles/paper-octorotor.toml");
 const APC_PROPELLERS: &str = include_str!("../data/apc-propellers.toml");
@@ -245,8 +245,19 @@ struct RawVehicle {
     #[serde(default)]
     esc_reversal_delay: Option<Finite>,
     #[serde(default)]
+    airframe_drag: Option<RawDrag>,
+    #[serde(default)]
     propellers: BTreeMap<String, RawPropeller>,
     rotors: Vec<RawRotor>,
+}
+
+/// `airframe_drag = { coefficient = [..], area = [..] }`, per body axis of
+/// the file's frame.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDrag {
+    coefficient: Three,
+    area: Three,
 }
 
 /// The built-in propeller models (the paper's APC models 1-3).
@@ -403,5 +414,12 @@ pub fn spec_from_toml(src: &str, origin: &str) -> Result<VehicleSpec, FileError>
                 .esc_reversal_delay
                 .map_or(EscSpec::default().reversal_delay, |v| v.0),
         },
+        // Per-axis magnitudes: the frame changes an axis's sign only.
+        airframe_drag: raw
+            .airframe_drag
+            .map_or_else(AirframeDrag::default, |d| AirframeDrag {
+                coefficient: frame.map(vec3(d.coefficient)).abs(),
+                area: frame.map(vec3(d.area)).abs(),
+            }),
     })
 }

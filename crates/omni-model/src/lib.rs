@@ -22,9 +22,9 @@ pub use file::{FileError, Finite, VehicleFile};
 pub use frame::Frame;
 pub use propeller::{Propeller, PropellerError, RPM};
 pub use vehicle::{
-    effectiveness_matrix, pseudo_inverse, AllocationMatrix, Effectiveness, EscSpec, ModelError,
-    Rotor, RotorSpec, RotorVector, Spin, Vehicle, VehicleSpec, Wrench, GRAVITY, MAX_ROTORS,
-    MIN_ROTORS,
+    effectiveness_matrix, pseudo_inverse, AirframeDrag, AllocationMatrix, Effectiveness, EscSpec,
+    ModelError, Rotor, RotorSpec, RotorVector, Spin, Vehicle, VehicleSpec, Wrench, GRAVITY,
+    MAX_ROTORS, MIN_ROTORS,
 };
 
 /// Runs `$body` with the const generic `$n` bound to a rotor count known

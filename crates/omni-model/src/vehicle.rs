@@ -107,6 +107,26 @@ pub struct VehicleSpec {
     pub drag_torque: bool,
     /// The motor drives.
     pub esc: EscSpec,
+    /// The airframe's drag per body axis (zero: none).
+    pub airframe_drag: AirframeDrag,
+}
+
+/// The airframe's drag: a coefficient and a reference area per body FRD
+/// axis; the force along axis i is -1/2 rho C_D,i A_i |a_i| a_i for the
+/// air-relative velocity a (body FRD, m/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AirframeDrag {
+    /// Drag coefficient C_D per body axis (dimensionless).
+    pub coefficient: Vector3<f64>,
+    /// Reference area per body axis, m^2.
+    pub area: Vector3<f64>,
+}
+
+impl AirframeDrag {
+    /// C_D A per body axis, m^2.
+    pub fn drag_area(&self) -> Vector3<f64> {
+        self.coefficient.component_mul(&self.area)
+    }
 }
 
 /// A validated rotor: unit axis.

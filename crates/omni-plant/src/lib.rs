@@ -7,7 +7,8 @@
 //! delay to reverse); thrust and drag torque
 //! from the actual rotor speeds (Eq. 6-8); the rotors' angular momentum
 //! (reaction torque when they speed up, gyroscopic coupling); flat ground; an
-//! external (disturbance) wrench in world or body frame.
+//! external (disturbance) wrench in world or body frame; wind with
+//! turbulence acting through the airframe's drag ([`wind`]).
 //!
 //! Time enters only as the fixed step: [`Plant::step`] advances by `dt`.
 
@@ -15,7 +16,9 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod battery;
+pub mod rng;
 pub mod sensors;
+pub mod wind;
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 use omni_model::esc::Esc;
@@ -165,6 +168,12 @@ pub struct Plant<const N: usize = 8> {
     /// The motors' step response over half a step and a step:
     /// (e^(-dt/2tau), e^(-dt/tau)).
     lag: (f64, f64),
+    /// The wind and its turbulence.
+    wind: wind::Wind,
+    /// The air's velocity over the step, NED, m/s.
+    air: Vector3<f64>,
+    /// 1/2 rho C_D A per body axis, N s^2/m^2 (None: no airframe drag).
+    drag: Option<Vector3<f64>>,
 }
 
 /// Thrust, drag torque and momentum of all rotors as a few 3xN products:
@@ -301,7 +310,13 @@ impl<const N: usize> Plant<N> {
         let esc = Esc::new(&vehicle.spec().esc, &vehicle.max_speeds());
         let tau = vehicle.spec().motor_time_constant;
         let lag = ((-config.dt / (2.0 * tau)).exp(), (-config.dt / tau).exp());
+        let spec = vehicle.spec();
+        let cda = spec.airframe_drag.drag_area();
+        let drag = (cda != Vector3::zeros()).then(|| cda * (0.5 * spec.air_density));
         Ok(Plant {
+            wind: wind::Wind::new(wind::WindConfig::default()),
+            air: Vector3::zeros(),
+            drag,
             esc,
             lag,
             vehicle,
@@ -340,6 +355,28 @@ impl<const N: usize> Plant<N> {
     /// Whether the vehicle rests on the ground.
     pub fn on_ground(&self) -> bool {
         self.on_ground
+    }
+
+    /// Sets the wind (its turbulence starts from rest); it pushes a
+    /// vehicle with airframe drag only.
+    pub fn set_wind(&mut self, config: wind::WindConfig) {
+        self.wind = wind::Wind::new(config);
+        self.air = self.wind.velocity();
+    }
+
+    /// The wind.
+    pub fn wind(&self) -> &wind::Wind {
+        &self.wind
+    }
+
+    /// The airframe drag at body velocity `v` (FRD, m/s) and attitude `q`,
+    /// body FRD, N.
+    #[inline]
+    fn airframe_drag(&self, q: &UnitQuaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        match &self.drag {
+            Some(k) => wind::drag(k, &(v - q.inverse_transform_vector(&self.air))),
+            None => Vector3::zeros(),
+        }
     }
 
     /// Sets the external wrench, held until changed.
@@ -407,7 +444,8 @@ impl<const N: usize> Plant<N> {
         }
         let (f, _) = self.rotor_forces(&s.rotor_speeds);
         let ext = &self.external;
-        (f + ext.force_body + s.attitude.inverse_transform_vector(&ext.force_world))
+        let drag = self.airframe_drag(&s.attitude, &s.velocity);
+        (f + ext.force_body + drag + s.attitude.inverse_transform_vector(&ext.force_world))
             / self.vehicle.mass()
     }
 
@@ -450,6 +488,11 @@ impl<const N: usize> Plant<N> {
             .esc
             .drive(&cmd, &self.state.rotor_speeds, self.config.dt);
         let h = self.config.dt;
+        if self.drag.is_some() {
+            // The air moves only a vehicle with drag: without, not stepped.
+            self.wind.step(h, -self.state.position.z);
+            self.air = self.wind.velocity();
+        }
         // The motors are linear first order under the held target: their
         // speeds at the stages' times in closed form; the rotors' terms at
         // the step's start, middle (stages 2 and 3) and end.
@@ -539,8 +582,10 @@ impl<const N: usize> Plant<N> {
         let j = self.vehicle.inertia();
         let ext = &self.external;
         let gravity = Vector3::new(0.0, 0.0, m * self.config.gravity);
-        let force =
-            r.force + ext.force_body + q.inverse_transform_vector(&(ext.force_world + gravity));
+        let force = r.force
+            + ext.force_body
+            + self.airframe_drag(&q, &v)
+            + q.inverse_transform_vector(&(ext.force_world + gravity));
         let torque = r.torque + ext.torque_body + q.inverse_transform_vector(&ext.torque_world);
 
         let w_dot = self.vehicle.inertia_inv()

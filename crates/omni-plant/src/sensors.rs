@@ -75,7 +75,7 @@ impl SensorConfig {
 #[derive(Debug, Clone)]
 pub struct Sensors {
     config: SensorConfig,
-    rng: u64,
+    rng: crate::rng::SplitMix,
     attitude_every: u64,
     position_every: u64,
     count: u64,
@@ -101,7 +101,7 @@ impl Sensors {
     pub fn new(config: SensorConfig, dt: f64) -> Sensors {
         let every = |rate: f64| ((1.0 / (rate * dt)).round() as u64).max(1);
         Sensors {
-            rng: config.seed,
+            rng: crate::rng::SplitMix(config.seed),
             attitude_every: every(config.attitude_rate),
             position_every: every(config.position_rate),
             count: 0,
@@ -191,24 +191,12 @@ impl Sensors {
         }
     }
 
-    /// splitmix64 step, uniform in (0, 1).
-    fn uniform(&mut self) -> f64 {
-        self.rng = self.rng.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.rng;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (((z ^ (z >> 31)) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
     /// Three independent normal samples of standard deviation `sigma`.
     fn gauss3(&mut self, sigma: f64) -> Vector3<f64> {
         if sigma == 0.0 {
             return Vector3::zeros();
         }
-        Vector3::from_fn(|_, _| {
-            let (u, v) = (self.uniform(), self.uniform());
-            sigma * (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-        })
+        Vector3::from_fn(|_, _| sigma * self.rng.normal())
     }
 }
 

@@ -356,3 +356,69 @@ fn a_failed_rotor_spins_down_and_bad_setups_are_refused() {
     nan.velocity.x = f64::NAN;
     assert!(Plant::new(v, PlantConfig::default(), nan).is_err());
 }
+
+/// The paper's vehicle with airframe drag C_D A per body axis (m^2).
+fn with_drag(cda: [f64; 3]) -> Vehicle {
+    let mut spec = Vehicle::paper_default().spec().clone();
+    spec.airframe_drag = omni_model::AirframeDrag {
+        coefficient: Vector3::new(1.0, 1.0, 1.0),
+        area: Vector3::from(cda),
+    };
+    Vehicle::<8>::new(spec).unwrap()
+}
+
+#[test]
+fn a_falling_body_with_drag_follows_the_tanh_law_to_its_terminal_speed() {
+    // Rotors off: m dv/dt = m g - k v^2, k = 1/2 rho C_D A, so
+    // v(t) = v_t tanh(g t / v_t), v_t = sqrt(m g / k).
+    let v = with_drag([0.05, 0.05, 0.2]);
+    let (m, rho) = (v.mass(), v.spec().air_density);
+    let k = 0.5 * rho * 0.2;
+    let vt = (m * GRAVITY / k).sqrt();
+    let mut plant = Plant::new(
+        v,
+        PlantConfig {
+            ground: false,
+            ..PlantConfig::default()
+        },
+        State::at_rest(Vector3::new(0.0, 0.0, -1000.0)),
+    )
+    .unwrap();
+    let off = RotorVector::<N_ROTORS>::zeros();
+    for t in [0.5, 1.0, 3.0, 10.0] {
+        let now = plant.time();
+        run(&mut plant, t - now, &off);
+        let got = plant.state().velocity_ned().z;
+        let want = vt * (GRAVITY * t / vt).tanh();
+        assert!((got - want).abs() < 1e-7 * vt, "t {t}: {got} vs {want}");
+        assert!(plant.state().velocity_ned().xy().norm() < 1e-12);
+    }
+}
+
+#[test]
+fn a_steady_wind_carries_a_body_along_by_the_drag_law() {
+    // No gravity, rotors off, at rest in a 10 m/s wind along body x (level):
+    // the relative speed a = w - v obeys m da/dt = -k a^2, so
+    // a(t) = a0 / (1 + k a0 t / m). The accelerometer reads the drag.
+    let v = with_drag([0.3, 0.1, 0.1]);
+    let (m, k) = (v.mass(), 0.5 * v.spec().air_density * 0.3);
+    let mut plant = Plant::new(v, free_space(0.001), State::at_rest(Vector3::zeros())).unwrap();
+    let a0 = 10.0;
+    plant.set_wind(omni_plant::wind::WindConfig {
+        mean: Vector3::new(a0, 0.0, 0.0),
+        ..Default::default()
+    });
+    let f0 = plant.specific_force();
+    assert!(
+        (f0.x - k * a0 * a0 / m).abs() < 1e-9 && f0.yz().norm() < 1e-12,
+        "{f0}"
+    );
+    let off = RotorVector::<N_ROTORS>::zeros();
+    for t in [1.0, 5.0, 20.0] {
+        let now = plant.time();
+        run(&mut plant, t - now, &off);
+        let rel = a0 - plant.state().velocity_ned().x;
+        let want = a0 / (1.0 + k * a0 * t / m);
+        assert!((rel - want).abs() < 1e-7 * a0, "t {t}: {rel} vs {want}");
+    }
+}

@@ -4,6 +4,9 @@
 //! is the same flown alone or among others, on one worker or many, and
 //! adding a knob leaves the other knobs' draws as they were.
 
+use omni_plant::rng::mix;
+pub use omni_plant::rng::SplitMix as Rng;
+
 /// A distribution of one knob's value.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
@@ -73,13 +76,6 @@ impl Dist {
     }
 }
 
-/// splitmix64's finaliser: a bijection of u64 that mixes every bit.
-pub fn mix(z: u64) -> u64 {
-    let z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// FNV-1a of a name: knobs' streams told apart by name.
 fn fnv1a(name: &str) -> u64 {
     name.bytes().fold(0xCBF2_9CE4_8422_2325, |h, b| {
@@ -87,32 +83,9 @@ fn fnv1a(name: &str) -> u64 {
     })
 }
 
-/// A splitmix64 stream.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// The stream of knob `name` in run `run` of a campaign seeded `seed`.
-    pub fn stream(seed: u64, run: u64, name: &str) -> Rng {
-        Rng(mix(mix(seed) ^ fnv1a(name)) ^ mix(run.wrapping_add(0x9E37_79B9_7F4A_7C15)))
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        mix(self.0)
-    }
-
-    /// Uniform in (0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
-    /// Standard normal (Box-Muller).
-    pub fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
+/// The stream of knob `name` in run `run` of a campaign seeded `seed`.
+pub fn stream(seed: u64, run: u64, name: &str) -> Rng {
+    Rng(mix(mix(seed) ^ fnv1a(name)) ^ mix(run.wrapping_add(0x9E37_79B9_7F4A_7C15)))
 }
 
 #[cfg(test)]
@@ -120,9 +93,7 @@ mod tests {
     use super::*;
 
     fn moments(d: &Dist, n: u64) -> (f64, f64, f64, f64) {
-        let xs: Vec<f64> = (0..n)
-            .map(|k| d.sample(&mut Rng::stream(3, k, "x")))
-            .collect();
+        let xs: Vec<f64> = (0..n).map(|k| d.sample(&mut stream(3, k, "x"))).collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
         let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
@@ -164,7 +135,7 @@ mod tests {
         let n = 8000;
         for v in [1.0, 2.0, 3.0, 4.0] {
             let hits = (0..n)
-                .filter(|k| choice.sample(&mut Rng::stream(3, *k, "c")) == v)
+                .filter(|k| choice.sample(&mut stream(3, *k, "c")) == v)
                 .count();
             assert!((hits as f64 / n as f64 - 0.25).abs() < 0.02, "{v}: {hits}");
         }
@@ -172,7 +143,7 @@ mod tests {
 
     #[test]
     fn streams_differ_by_seed_run_and_name_and_repeat_exactly() {
-        let first = |seed, run, name| Rng::stream(seed, run, name).next_u64();
+        let first = |seed, run, name| stream(seed, run, name).next_u64();
         assert_eq!(first(1, 2, "a"), first(1, 2, "a"));
         let all = [
             first(1, 2, "a"),

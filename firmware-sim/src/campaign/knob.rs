@@ -3,11 +3,14 @@
 //! plant flies, not the one the flight controller knows: they are model
 //! errors, as a real airframe differs from its parameters.
 
-use nalgebra::Vector3;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use nalgebra::{UnitQuaternion, Vector3};
+use omni_control::setpoint::{Rotation, Setpoint};
 use omni_model::Vehicle;
 use omni_plant::ExternalWrench;
 
-use crate::scenario::{Event, EventKind, Scenario};
+use crate::scenario::{Event, EventKind, Scenario, StageKind};
 
 /// One thing a campaign draws.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,6 +36,17 @@ pub enum Knob {
     /// A steady world-frame force along axis 0, 1, 2 of the file's frame,
     /// N, from t = 0, added to the scenario's own disturbances.
     Push(usize),
+    /// The mean wind's horizontal speed, m/s (its direction kept, or
+    /// `wind_from`'s).
+    WindSpeed,
+    /// Where the mean wind blows from, degrees clockwise from north.
+    WindFrom,
+    /// The turbulence's W20 (wind speed at 20 ft that sets its
+    /// intensity, `omni_plant::wind`), m/s.
+    Turbulence,
+    /// Roll, pitch or yaw (0, 1, 2; ZYX, in the file's frame) of every
+    /// setpoint stage that gives an attitude, rad.
+    Attitude(usize),
     /// A flight-controller parameter, by name, in its own unit.
     Param(String),
 }
@@ -41,7 +55,7 @@ pub enum Knob {
 /// in `[vary.params]`).
 pub const NAMES: &str = "mass_scale, inertia_scale, com_x, com_y, com_z, \
 motor_time_constant_scale, thrust_scale, thrust_scale_each, failed_rotor, failure_time, \
-push_x, push_y, push_z";
+push_x, push_y, push_z, wind_speed, wind_from, turbulence, attitude_roll, attitude_pitch, attitude_yaw";
 
 impl Knob {
     /// The knob a `[vary]` key names.
@@ -54,6 +68,12 @@ impl Knob {
             "thrust_scale" => Knob::ThrustScale,
             "failed_rotor" => Knob::FailedRotor,
             "failure_time" => Knob::FailureTime,
+            "wind_speed" => Knob::WindSpeed,
+            "wind_from" => Knob::WindFrom,
+            "turbulence" => Knob::Turbulence,
+            "attitude_roll" => Knob::Attitude(0),
+            "attitude_pitch" => Knob::Attitude(1),
+            "attitude_yaw" => Knob::Attitude(2),
             _ => match name.split_once('_') {
                 Some(("com", a)) => Knob::Com(axis(a)?),
                 Some(("push", a)) => Knob::Push(axis(a)?),
@@ -74,6 +94,10 @@ impl Knob {
             Knob::FailedRotor => ((0.0, rotors as f64), "(a rotor, 0: none)"),
             Knob::FailureTime => ((0.0, end), "s (within the scenario)"),
             Knob::Push(_) => ((-200.0, 200.0), "N"),
+            Knob::WindSpeed | Knob::Turbulence => ((0.0, 30.0), "m/s"),
+            Knob::WindFrom => ((-360.0, 360.0), "degrees"),
+            Knob::Attitude(1) => ((-FRAC_PI_2, FRAC_PI_2), "rad"),
+            Knob::Attitude(_) => ((-PI, PI), "rad"),
             Knob::Param(_) => return None,
         })
     }
@@ -90,6 +114,8 @@ impl Knob {
 pub fn apply<const N: usize>(s: &mut Scenario<N>, knobs: &[(Knob, f64)]) -> Result<(), String> {
     let mut spec = s.vehicle.spec().clone();
     let (mut rotor, mut time, mut push) = (None, None, Vector3::zeros());
+    let mean = s.wind.mean;
+    let (mut speed, mut from) = (mean.xy().norm(), (-mean.y).atan2(-mean.x).to_degrees());
     let mut vehicle_changed = false;
     for (knob, v) in knobs {
         let v = *v;
@@ -109,13 +135,22 @@ pub fn apply<const N: usize>(s: &mut Scenario<N>, knobs: &[(Knob, f64)]) -> Resu
             Knob::FailedRotor => rotor = Some(v as usize),
             Knob::FailureTime => time = Some(v),
             Knob::Push(a) => push[*a] = v,
+            Knob::WindSpeed => speed = v,
+            Knob::WindFrom => from = v,
+            Knob::Turbulence => s.wind.turbulence = v,
+            Knob::Attitude(a) => set_attitudes(s, *a, v),
             Knob::Param(name) => {
                 s.params.set_named(name, v).map_err(|e| e.to_string())?;
             }
         }
-        vehicle_changed |= !matches!(
+        vehicle_changed |= matches!(
             knob,
-            Knob::FailedRotor | Knob::FailureTime | Knob::Push(_) | Knob::Param(_)
+            Knob::MassScale
+                | Knob::InertiaScale
+                | Knob::Com(_)
+                | Knob::MotorTimeConstantScale
+                | Knob::ThrustScale
+                | Knob::RotorThrustScale(_)
         );
     }
     if vehicle_changed {
@@ -128,11 +163,37 @@ pub fn apply<const N: usize>(s: &mut Scenario<N>, knobs: &[(Knob, f64)]) -> Resu
             kind: EventKind::RotorFailure(r - 1),
         });
     }
+    if knobs
+        .iter()
+        .any(|(k, _)| matches!(k, Knob::WindSpeed | Knob::WindFrom))
+    {
+        let (sin, cos) = from.to_radians().sin_cos();
+        s.wind.mean = Vector3::new(-speed * cos, -speed * sin, mean.z);
+    }
     if push != Vector3::zeros() {
         add_push(s, s.frame.map(push));
     }
     s.events.sort_by_key(|e| e.step);
     Ok(())
+}
+
+/// Angle `axis` (ZYX roll, pitch, yaw in the file's frame) of every
+/// setpoint stage's attitude set to `v` rad.
+fn set_attitudes<const N: usize>(s: &mut Scenario<N>, axis: usize, v: f64) {
+    let frame = s.frame;
+    for stage in &mut s.stages {
+        if let StageKind::Setpoint(Setpoint::Pose {
+            rotation: Rotation::Attitude(q),
+            ..
+        }) = &mut stage.kind
+        {
+            let (r, p, y) = q.euler_angles();
+            let mut a = frame.map_euler([r, p, y]);
+            a[axis] = v;
+            let [r, p, y] = frame.map_euler(a);
+            *q = UnitQuaternion::from_euler_angles(r, p, y);
+        }
+    }
 }
 
 /// Thrust and torque coefficients of the rotors `which` picks times `f`.

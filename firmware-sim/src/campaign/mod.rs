@@ -19,7 +19,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::{Row, Scenario};
-use draw::{Dist, Rng};
+use draw::Dist;
 use judge::{Criteria, Figures, Judge};
 use knob::Knob;
 
@@ -80,10 +80,11 @@ impl<const N: usize> Campaign<N> {
     /// Run `k`'s scenario: the base with its draws applied, its sensors
     /// seeded by the run. Errors name the run and the draw.
     pub fn scenario(&self, k: u64) -> Result<(Scenario<N>, Vec<f64>), String> {
-        let draw = |v: &Varied| v.dist.sample(&mut Rng::stream(self.seed, k, &v.column));
+        let draw = |v: &Varied| v.dist.sample(&mut draw::stream(self.seed, k, &v.column));
         let drawn: Vec<f64> = self.varied.iter().map(draw).collect();
         let mut s = self.base.clone();
-        s.sensors.seed = Rng::stream(self.seed, k, "sensors").next_u64();
+        s.sensors.seed = draw::stream(self.seed, k, "sensors").next_u64();
+        s.wind.seed = draw::stream(self.seed, k, "wind").next_u64();
         let knobs: Vec<(Knob, f64)> = self
             .varied
             .iter()

@@ -7,27 +7,17 @@ use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::params::Params;
 use omni_control::setpoint::{Rotation, Setpoint, Translation};
 use omni_control::Command;
+use omni_model::file::Three;
 use omni_model::file::{parse_toml, vec3};
-use omni_model::file::{Exactly, Three};
-use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, VehicleFile, Wrench, GRAVITY};
+use omni_model::{FileError, Finite, Frame, RotorVector, Vehicle, Wrench, GRAVITY};
 use omni_plant::sensors::SensorConfig;
 use omni_plant::{ExternalWrench, Plant, PlantConfig, State};
 use serde::Deserialize;
 
 use super::{Actuation, Event, EventKind, Scenario, Stage, StageKind};
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RawOverrides {
-    mass: Option<Finite>,
-    inertia: Option<Exactly<Three, 3>>,
-    motor_time_constant: Option<Finite>,
-    rotor_inertia: Option<Finite>,
-    contact_height: Option<Finite>,
-    drag_torque: Option<bool>,
-    esc_band: Option<Finite>,
-    esc_reversal_delay: Option<Finite>,
-}
+mod world;
+use world::{RawOverrides, RawWind};
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +128,7 @@ struct RawScenario {
     #[serde(default)]
     sensors: RawSensors,
     seed: Option<u64>,
+    wind: Option<RawWind>,
     #[serde(default)]
     params: std::collections::BTreeMap<String, Finite>,
     #[serde(default)]
@@ -210,54 +201,6 @@ impl Src<'_> {
             return Err(self.err(field, msg));
         }
         Ok(n as u64)
-    }
-
-    /// The vehicle file: the default or a file (relative to `dir`).
-    fn vehicle_file(
-        &self,
-        raw: &RawScenario,
-        dir: Option<&Path>,
-    ) -> Result<VehicleFile, FileError> {
-        let Some(file) = &raw.vehicle else {
-            return Ok(VehicleFile::paper_default());
-        };
-        let path = dir.map_or_else(|| Path::new(file).to_path_buf(), |d| d.join(file));
-        let vsrc = std::fs::read_to_string(&path)
-            .map_err(|e| self.err("vehicle", format!("cannot read {}: {e}", path.display())))?;
-        VehicleFile::parse(vsrc, &path.display().to_string())
-    }
-
-    /// The vehicle of `N` rotors, overridden by the scenario.
-    fn vehicle<const N: usize>(
-        &self,
-        raw: &RawScenario,
-        dir: Option<&Path>,
-    ) -> Result<Vehicle<N>, FileError> {
-        let file = self.vehicle_file(raw, dir)?;
-        if file.rotor_count() != N {
-            let msg = format!("the vehicle has {} rotors, not {N}", file.rotor_count());
-            return Err(self.err("vehicle", msg));
-        }
-        file.vehicle::<N>()?;
-        let mut spec = file.spec;
-        let o = &raw.vehicle_overrides;
-        if let Some(j) = o.inertia {
-            let j = nalgebra::Matrix3::from_fn(|r, c| j[r][c].0);
-            let c = nalgebra::Matrix3::from_diagonal(&self.frame.map(Vector3::new(1.0, 1.0, 1.0)));
-            spec.inertia = c * j * c;
-        }
-        let set = |to: &mut f64, v: Option<Finite>| *to = v.map_or(*to, |v| v.0);
-        set(&mut spec.mass, o.mass);
-        set(&mut spec.motor_time_constant, o.motor_time_constant);
-        set(&mut spec.rotor_inertia, o.rotor_inertia);
-        set(&mut spec.contact_height, o.contact_height);
-        set(&mut spec.esc.band, o.esc_band);
-        set(&mut spec.esc.reversal_delay, o.esc_reversal_delay);
-        spec.drag_torque = o.drag_torque.unwrap_or(spec.drag_torque);
-        Vehicle::<N>::new(spec).map_err(|e| {
-            let field = format!("vehicle_overrides.{}", e.field());
-            self.err(&field, format!("the overridden vehicle is invalid: {e}"))
-        })
     }
 
     /// The initial state, checked against the ground.
@@ -556,6 +499,7 @@ impl<const N: usize> Scenario<N> {
             events,
             params,
             sensors: SensorConfig { seed, ..sensors },
+            wind: s.wind(raw.wind.as_ref(), seed)?,
             fleet: super::fleet::seats(&raw.fleet, raw.frame, |f, m| s.err(f, m))?,
         })
     }

@@ -349,11 +349,14 @@ impl<'a, const N: usize> Flight<'a, N> {
         let s = scenario;
         let truth = s.truth.as_ref().unwrap_or(&s.vehicle);
         let (plant, initial, sensors) = (s.plant, s.initial, s.sensors);
-        let tick =
+        let mut tick =
             match Tick::with_model(truth, &s.vehicle, plant, initial, sensors, s.params.clone()) {
                 Ok(t) => t,
                 Err(e) => unreachable!("validated at load: {e}"),
             };
+        if s.wind != omni_plant::wind::WindConfig::default() {
+            tick.plant_mut().set_wind(s.wind);
+        }
         let mut log = Log {
             sink,
             frame: s.frame,

@@ -23,6 +23,7 @@ use omni_control::setpoint::Setpoint;
 use omni_control::Command;
 use omni_model::{Frame, Vehicle, Wrench};
 use omni_plant::sensors::SensorConfig;
+use omni_plant::wind::WindConfig;
 use omni_plant::{ExternalWrench, PlantConfig, State};
 use serde::Deserialize;
 
@@ -117,6 +118,8 @@ pub struct Scenario<const N: usize = 8> {
     pub events: Vec<Event>,
     /// The flight controller's sensors.
     pub sensors: SensorConfig,
+    /// The wind (NED; it pushes a vehicle with airframe drag only).
+    pub wind: WindConfig,
     /// The flight controller's parameters.
     pub params: Params,
     /// Its fleet: every vehicle flies the same stages and events from its
@@ -167,6 +170,7 @@ impl<const N: usize> Scenario<N> {
             }],
             events: Vec::new(),
             sensors: SensorConfig::default(),
+            wind: WindConfig::default(),
             params,
             fleet: Vec::new(),
         }
