@@ -46,9 +46,13 @@ trap - EXIT
 echo "-- the flight in 3-D (Rerun): $out/demo.rrd (open it with: .venv/bin/rerun $out/demo.rrd)"
 "$python" gcs-scripts/view.py "$out/demo.ulg" --save "$out/demo.rrd"
 
+echo "== a campaign: the demo mission with any rotor failing at any time (200 runs, every core) =="
+"$bin" campaign campaigns/demo-mission-rotor-failure.toml --out "$out/campaign" 2>/dev/null
+"$python" gcs-scripts/plot_campaign.py "$out/campaign"
+
 echo "== hover allocation of the default vehicle (body FRD, z down) =="
 "$bin" alloc --wrench 0,0,-29.41995,0,0,0
 
 echo "== what the vehicle can do =="
 "$bin" analyze --plot "$out/force-sphere.png"
-echo "done: figures in $out/<scenario>/, force map in $out/force-sphere.png, the MAVLink flight in $out/demo.ulg and $out/demo.rrd"
+echo "done: figures in $out/<scenario>/, force map in $out/force-sphere.png, the MAVLink flight in $out/demo.ulg and $out/demo.rrd, the campaign in $out/campaign/"
