@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -32,11 +33,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--binary", type=Path, default=Path(os.environ.get("OMNI_SITL", REPO / "target/release/omni-sitl")))
     ap.add_argument("--campaign", type=Path, default=REPO / "bench/campaign-20s.toml")
-    ap.add_argument("--runs", type=int, default=200, help="runs of the campaign file (its own: 200)")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--no-ray", action="store_true", help="leave the Ray runner out")
     ap.add_argument("--timeout", type=float, default=1800.0, help="longest single measurement, s")
     a = ap.parse_args()
+    a.runs = tomllib.loads(a.campaign.read_text())["runs"]
     times = {"1 worker": [], "2 workers": [], "ray (2 CPUs)": []}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(a.rounds):

@@ -11,9 +11,11 @@ With --ray ADDRESS (e.g. `auto` on a cluster's node, or
 The workers get the binary and the campaign's files through Ray's runtime
 environment (`working_dir`): this script stages the binary, the campaign
 file, its scenario, the scenario's vehicle file and mission plans into a
-temporary folder (their relative layout kept), which Ray uploads to every
-node. The workers need nothing else but Ray (and the binary's platform:
-Linux x86_64 as built here).
+temporary folder (flat, each path in them rewritten to the staged copy),
+which Ray uploads to every node. The workers need nothing else but Ray and
+the binary's platform (Linux x86_64 as built here). Rows equal bit for bit
+across nodes also need the same libm results: the same glibc on CPUs of
+the same features (FMA or not), as the nodes of one cluster image have.
 
 Writes the campaign's folder as the binary does (summary.json, runs.jsonl,
 runs.csv, the worst runs' CSVs), plots it (plot_campaign.py) unless
@@ -22,6 +24,7 @@ a chunk fails, the campaign fails its pass rate, or a wait times out.
 """
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -46,35 +49,42 @@ def read_toml(path):
         raise CampaignError(f"{path}: {e}") from None
 
 
-def files_of(campaign):
-    """The campaign file and every file it needs (its scenario, the
-    scenario's vehicle and mission plans), as absolute paths."""
+def toml_string(value):
+    """`value` as a TOML basic string (JSON's escapes are TOML's)."""
+    return json.dumps(value)
+
+
+def repoint(text, old, new, where):
+    """`text` with the TOML string `old` (a path as the file wrote it)
+    replaced by `new`: the staged copy names its staged neighbour."""
+    quoted = toml_string(old)
+    if text.count(quoted) != 1:
+        raise CampaignError(f"{where}: cannot stage {old!r} (write the path once, as a plain string)")
+    return text.replace(quoted, toml_string(new))
+
+
+def stage(binary, campaign, into):
+    """Copies the binary and the campaign's files into `into`, flat: the
+    campaign as campaign.toml, its scenario as scenario.toml, the
+    scenario's vehicle file as vehicle.toml, its plans as plan-K.plan, each
+    path in them rewritten to its staged neighbour (so nothing points back
+    at this machine). Returns the campaign's TOML and its staged name."""
     c = read_toml(campaign)
     if "scenario" not in c:
         raise CampaignError(f"{campaign}: no `scenario`")
     scenario = (campaign.parent / c["scenario"]).resolve()
     s = read_toml(scenario)
-    files = [campaign.resolve(), scenario]
+    text = scenario.read_text()
     if "vehicle" in s:
-        files.append((scenario.parent / s["vehicle"]).resolve())
-    for stage in s.get("stages", []):
-        if "mission" in stage:
-            files.append((scenario.parent / stage["mission"]).resolve())
-    return c, files
-
-
-def stage(binary, campaign, into):
-    """Copies the binary and the campaign's files into `into` (their
-    layout relative to their common folder kept); returns the campaign's
-    path relative to `into`."""
-    c, files = files_of(campaign)
-    root = Path(os.path.commonpath([f.parent for f in files]))
-    for f in files:
-        dest = into / f.relative_to(root)
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(f, dest)
+        shutil.copy2((scenario.parent / s["vehicle"]).resolve(), into / "vehicle.toml")
+        text = repoint(text, s["vehicle"], "vehicle.toml", scenario)
+    for k, st in enumerate(x for x in s.get("stages", []) if "mission" in x):
+        shutil.copy2((scenario.parent / st["mission"]).resolve(), into / f"plan-{k}.plan")
+        text = repoint(text, st["mission"], f"plan-{k}.plan", scenario)
+    (into / "scenario.toml").write_text(text)
+    (into / "campaign.toml").write_text(repoint(campaign.read_text(), c["scenario"], "scenario.toml", campaign))
     shutil.copy2(binary, into / "omni-sitl")
-    return c, campaign.resolve().relative_to(root)
+    return c, s, "campaign.toml"
 
 
 def chunks(runs, count):
@@ -84,12 +94,12 @@ def chunks(runs, count):
     return [(edges[k], edges[k + 1]) for k in range(count) if edges[k] < edges[k + 1]]
 
 
-def fly_chunk(campaign, first, end):
-    """A Ray task: fly runs first..end-1 in the task's working directory;
-    returns (first, rows as JSON lines)."""
+def fly_chunk(campaign, first, end, timeout):
+    """A Ray task: fly runs first..end-1 in the task's working directory
+    (within `timeout` s); returns (first, rows as JSON lines)."""
     rows = f"rows-{first}-{end}.jsonl"
     cmd = ["./omni-sitl", "campaign", str(campaign), "--runs", f"{first}..{end}", "--rows", rows, "--workers", "1"]
-    done = subprocess.run(cmd, capture_output=True, text=True)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if done.returncode != 0:
         raise RuntimeError(f"runs {first}..{end}: {done.stderr.strip() or done.stdout.strip()}")
     return first, Path(rows).read_text()
@@ -100,7 +110,7 @@ def run_on_ray(args, binary, campaign):
 
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="omni-campaign-") as tmp:
-        c, rel = stage(binary, campaign, Path(tmp))
+        c, _, rel = stage(binary, campaign, Path(tmp))
         env = {"working_dir": tmp}
         if args.ray:
             ray.init(address=args.ray, runtime_env=env, log_to_driver=False)
@@ -111,7 +121,7 @@ def run_on_ray(args, binary, campaign):
             cpus = int(ray.cluster_resources().get("CPU", 1))
             parts = chunks(int(c["runs"]), args.chunks or 4 * cpus)
             task = ray.remote(num_cpus=1)(fly_chunk)
-            pending = [task.remote(str(rel), a, b) for a, b in parts]
+            pending = [task.remote(rel, a, b, args.timeout) for a, b in parts]
             results = ray.get(pending, timeout=args.timeout)
         except ray.exceptions.GetTimeoutError:
             raise CampaignError(f"the chunks did not finish within {args.timeout} s") from None
@@ -157,7 +167,10 @@ def main(argv=None):
     try:
         if not a.binary.is_file():
             raise CampaignError(f"no binary at {a.binary} (build it: cargo build --release)")
-        name = read_toml(a.campaign).get("name") or "campaign"
+        c = read_toml(a.campaign)
+        # As the binary names it: the campaign's name, else its scenario's.
+        scenario = read_toml(a.campaign.parent / c.get("scenario", "")) if "scenario" in c else {}
+        name = c.get("name") or scenario.get("name") or "scenario"
         out = a.out or Path("out") / f"campaign-{name}"
         results, parts, cpus, up, flown = run_on_ray(a, a.binary, a.campaign)
         merge(a.binary, a.campaign, results, out, a.timeout)

@@ -66,3 +66,34 @@ def test_campaign_script_refuses_bad_input(tmp_path, campaign_file, binary, run_
     assert res.returncode == 1 and "no `scenario`" in res.stderr, res.stderr
     res = run_script("plot_campaign.py", tmp_path)
     assert res.returncode == 1 and "not a campaign's output" in res.stderr, res.stderr
+
+
+def test_staged_campaign_flies_with_its_originals_gone(tmp_path, repo, binary):
+    """What Ray uploads to a worker is self-contained: the campaign, its
+    scenario and the scenario's plan staged flat with their paths
+    rewritten, flown by the staged binary after the originals are moved
+    away (a worker on another machine has none of them)."""
+    import campaign as runner  # gcs-scripts/campaign.py
+
+    src = tmp_path / "src"
+    (src / "campaigns").mkdir(parents=True)
+    (src / "scenarios").mkdir()
+    (src / "plans").mkdir()
+    scenario = (repo / "scenarios" / "demo-mission.toml").read_text()
+    assert '"../gcs-scripts/plans/demo.plan"' in scenario
+    (src / "scenarios" / "demo-mission.toml").write_text(
+        scenario.replace('"../gcs-scripts/plans/demo.plan"', '"../plans/demo.plan"'))
+    (src / "plans" / "demo.plan").write_text((repo / "gcs-scripts" / "plans" / "demo.plan").read_text())
+    c = src / "campaigns" / "c.toml"
+    c.write_text('name = "staged"\nscenario = "../scenarios/demo-mission.toml"\nruns = 3\n'
+                 '[vary]\nmass_scale = { uniform = [0.9, 1.1] }\n')
+    staged = tmp_path / "staged"
+    staged.mkdir()
+    _, _, name = runner.stage(binary, c, staged)
+    src.rename(tmp_path / "gone")
+    done = subprocess.run(["./omni-sitl", "campaign", name, "--runs", "0..3", "--rows", "r.jsonl"],
+                          cwd=staged, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows = [json.loads(line) for line in (staged / "r.jsonl").read_text().splitlines()]
+    assert [r["run"] for r in rows] == [0, 1, 2]
+    assert all(r["figures"]["landed"] for r in rows), rows

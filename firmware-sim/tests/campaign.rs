@@ -131,18 +131,30 @@ fn one_worker_two_workers_and_merged_chunks_give_the_same_summary_and_rows() {
     let rows = read(one.join("runs.jsonl"));
     let distinct: std::collections::BTreeSet<&str> = rows.lines().collect();
     assert_eq!(distinct.len(), 12);
-    // A merge refuses a run given twice.
-    let out = omni(&[
-        "campaign",
-        f,
-        "--merge",
-        a,
-        a,
-        "--out",
-        merged.to_str().expect("path"),
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("given twice"));
+    // A merge refuses a run given twice, a chunk missing, and rows of
+    // another seed (their draws are not this campaign's).
+    let refused = |files: &[&str], why: &str| {
+        let mut args = vec!["campaign", f, "--merge"];
+        args.extend(files);
+        args.extend(["--out", merged.to_str().expect("path")]);
+        let out = omni(&args);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(
+            !out.status.success() && err.contains(why),
+            "{files:?}: {err}"
+        );
+    };
+    refused(&[a, a, b], "given twice");
+    refused(
+        &[b],
+        "5 of the campaign's 12 runs are missing, the first missing is run 0",
+    );
+    let other_dir = dir("same-other");
+    let other = campaign(&other_dir, &DRAWS.replace("seed = 5", "seed = 6"));
+    let rows6 = other_dir.join("other.jsonl");
+    let (o, r6) = (other.to_str().expect("path"), rows6.to_str().expect("path"));
+    ok(&["campaign", o, "--runs", "0..5", "--rows", r6]);
+    refused(&[r6, b], "its draws are not this campaign's");
 }
 
 #[test]
@@ -208,6 +220,27 @@ fn a_campaign_cut_off_by_sigint_reports_and_writes_what_finished() {
         "{stdout}"
     );
     assert_eq!(s["campaign_passed"], false);
+    // Every row written is a whole run: the first and the last equal the
+    // same runs flown alone (a run cut mid-flight would not).
+    let rows = read(out.join("runs.jsonl"));
+    let f = file.to_str().expect("path");
+    for line in [rows.lines().next(), rows.lines().last()]
+        .into_iter()
+        .flatten()
+    {
+        let row: serde_json::Value = serde_json::from_str(line).expect("row");
+        let k = row["run"].to_string();
+        let csv = d.join(format!("run-{k}.csv"));
+        let alone = ok(&[
+            "campaign",
+            f,
+            "--run",
+            &k,
+            "--csv",
+            csv.to_str().expect("path"),
+        ]);
+        assert_eq!(alone.lines().next(), Some(line), "run {k}");
+    }
 }
 
 #[test]
@@ -281,7 +314,13 @@ fn draws_reach_the_plant_and_not_the_controller() {
             Some(EventKind::Disturbance(w)) => assert_eq!(w.force_world.y, push),
             other => panic!("no push first: {other:?}"),
         }
-        assert!((2.0..=4.0).contains(&drawn[col("params.REF_VEL_MAX")]));
+        let vel = drawn[col("params.REF_VEL_MAX")];
+        assert!((2.0..=4.0).contains(&vel));
+        let set = s.params.by_name("REF_VEL_MAX").expect("param");
+        assert!(
+            (set - vel).abs() < 1e-6 * vel,
+            "the parameter holds the draw: {set} {vel}"
+        );
     }
 }
 
@@ -298,12 +337,14 @@ const BAD: &[(&str, &str, &str)] = &[
     ("runs = 3\n[vary]\nfailed_rotor = { choice = [1.5] }\nfailure_time = { uniform = [1.0, 2.0] }\n", "vary.failed_rotor", "whole numbers"),
     ("runs = 3\n[vary]\nfailed_rotor = { choice = [1] }\n", "vary.failed_rotor", "go together"),
     ("runs = 3\n[vary]\nfailure_time = { uniform = [1.0, 99.0] }\nfailed_rotor = { choice = [1] }\n", "vary.failure_time", "within the scenario"),
-    ("runs = 3\n[vary.params]\nNOT_A_PARAM = { uniform = [1.0, 2.0] }\n", "vary.params.NOT_A_PARAM", "reaches 1"),
+    ("runs = 3\n[vary.params]\nNOT_A_PARAM = { uniform = [1.0, 2.0] }\n", "vary.params.NOT_A_PARAM", "no parameter named `NOT_A_PARAM`"),
     ("runs = 3\n[vary.params]\nREF_VEL_MAX = { uniform = [1.0, 1e9] }\n", "vary.params.REF_VEL_MAX", "reaches 1000000000"),
     ("runs = 3\nsensors = \"perfect\"\n", "sensors", "unknown variant"),
     ("runs = 3\n[criteria]\nmax_position_error = -1.0\n", "criteria.max_position_error", "at least 0"),
     ("runs = 3\n[criteria]\nmin_pass_rate = 2.0\n", "criteria.min_pass_rate", "in [0, 1]"),
     ("runs = 3\n[criteria]\nmax_speed = 2.0\n", "criteria.max_speed", "unknown field"),
+    ("runs = 3\n[vary.params]\nFD_ATT_MODE = { uniform = [0.0, 1.0] }\n", "vary.params.FD_ATT_MODE", "a choice of whole numbers"),
+    ("runs = 3\n[vary]\nwind_speed = { uniform = [0.0, 5.0] }\n", "vary.wind_speed", "no airframe_drag"),
 ];
 
 #[test]
@@ -336,4 +377,34 @@ fn bad_campaign_files_are_refused_with_the_field_and_its_line() {
         .expect_err("refused")
         .to_string();
     assert!(e.contains("scenario") && e.contains("nowhere.toml"), "{e}");
+}
+
+#[test]
+fn wind_knobs_set_the_mean_wind_from_where_it_blows_in_the_files_frame() {
+    // A zup scenario with drag: the wind drawn as a speed and where it
+    // blows from (degrees from north), the file's own [wind] in its frame.
+    let d = dir("wind");
+    let scenario = d.join("s.toml");
+    let text = "frame = \"zup\"\n[vehicle_overrides]\nairframe_drag = { coefficient = [1.0, 1.0, 1.0], area = [0.1, 0.1, 0.1] }\n\
+[wind]\nmean = [1.0, 2.0, 0.5]\n[[stages]]\nduration = 1.0\ncommand = \"wait\"\n";
+    std::fs::write(&scenario, text).expect("scenario");
+    let with = |vary: &str| {
+        let p = d.join("c.toml");
+        let name = scenario.display().to_string();
+        std::fs::write(&p, format!("scenario = {name:?}\nruns = 1\n{vary}")).expect("campaign");
+        let c = Campaign::<8>::from_file(&p).expect("campaign");
+        c.scenario(0).expect("run").0.wind.mean
+    };
+    // zup (x north, y west, z up) -> NED.
+    assert_eq!(with(""), nalgebra::Vector3::new(1.0, -2.0, -0.5));
+    // From the east: the air moves west (NED y negative); vertical kept.
+    let m = with("[vary]\nwind_speed = { choice = [5.0] }\nwind_from = { choice = [90.0] }\n");
+    assert!(
+        m.x.abs() < 1e-12 && (m.y + 5.0).abs() < 1e-12 && m.z == -0.5,
+        "{m}"
+    );
+    // Only a speed: the scenario's direction kept.
+    let m = with("[vary]\nwind_speed = { choice = [10.0] }\n");
+    let want = nalgebra::Vector2::new(1.0, -2.0) / 5f64.sqrt();
+    assert!((m.xy() / 10.0 - want).norm() < 1e-12, "{m}");
 }

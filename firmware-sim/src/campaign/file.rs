@@ -177,28 +177,43 @@ impl Src<'_> {
         {
             return Err(self.err(&field, "must be a choice of whole numbers"));
         }
+        let bounds = knob
+            .range(rotors, end)
+            .map_or((f64::MIN, f64::MAX), |r| r.0);
         Ok(Varied {
             column: key.into(),
             knob,
             dist,
+            bounds,
         })
     }
 
-    /// Parameter `name` of `[vary.params]`: every value it can draw accepted.
+    /// Parameter `name` of `[vary.params]`: every value it can draw inside
+    /// the parameter's range (an integer one drawn from whole numbers).
     fn param(&self, name: &str, d: &RawDist) -> Result<Varied, FileError> {
+        use omni_control::params::{ParamType, Params, SPECS};
         let field = format!("vary.params.{name}");
         let dist = self.dist(&field, d)?;
+        let spec = Params::index(name)
+            .map(|i| &SPECS[i])
+            .ok_or_else(|| self.err(&field, format!("no parameter named `{name}`")))?;
+        if spec.ty == ParamType::Int
+            && !matches!(&dist, Dist::Choice(v) if v.iter().all(|x| x.fract() == 0.0))
+        {
+            return Err(self.err(
+                &field,
+                "an integer parameter: give a choice of whole numbers",
+            ));
+        }
         let (a, b) = dist.support();
-        let mut probe = omni_control::params::Params::default();
         for v in [a, b] {
-            probe
-                .set_named(name, v)
-                .map_err(|e| self.err(&field, format!("reaches {v}: {e}")))?;
+            Params::check(name, v).map_err(|e| self.err(&field, format!("reaches {v}: {e}")))?;
         }
         Ok(Varied {
             column: format!("params.{name}"),
             knob: Knob::Param(name.into()),
             dist,
+            bounds: (spec.min, spec.max),
         })
     }
 
@@ -293,6 +308,23 @@ impl<const N: usize> Campaign<N> {
             varied.push(s.param(k, d)?);
         }
         let has = |k: Knob| varied.iter().any(|v| v.knob == k);
+        let windy = [Knob::WindSpeed, Knob::WindFrom, Knob::Turbulence];
+        let drag = base.vehicle.spec().airframe_drag.drag_area();
+        if let Some(w) = windy.iter().find(|k| has((*k).clone())) {
+            let key = varied
+                .iter()
+                .find(|v| v.knob == *w)
+                .map_or("", |v| v.column.as_str());
+            if drag == nalgebra::Vector3::zeros() {
+                let msg = "the vehicle has no airframe_drag: the wind would push nothing (give it in the vehicle file or the scenario's [vehicle_overrides])";
+                return Err(s.err(&format!("vary.{key}"), msg));
+            }
+        }
+        if has(Knob::WindFrom) && !has(Knob::WindSpeed) && base.wind.mean.xy().norm() == 0.0 {
+            let msg =
+                "a direction of no wind: draw wind_speed too, or give the scenario a mean wind";
+            return Err(s.err("vary.wind_from", msg));
+        }
         if has(Knob::FailedRotor) != has(Knob::FailureTime) {
             let field = if has(Knob::FailedRotor) {
                 "vary.failed_rotor"

@@ -115,7 +115,14 @@ pub fn apply<const N: usize>(s: &mut Scenario<N>, knobs: &[(Knob, f64)]) -> Resu
     let mut spec = s.vehicle.spec().clone();
     let (mut rotor, mut time, mut push) = (None, None, Vector3::zeros());
     let mean = s.wind.mean;
-    let (mut speed, mut from) = (mean.xy().norm(), (-mean.y).atan2(-mean.x).to_degrees());
+    // Where the scenario's wind blows from (north if there is none).
+    let speed0 = mean.xy().norm();
+    let from0 = if speed0 > 0.0 {
+        (-mean.y).atan2(-mean.x).to_degrees()
+    } else {
+        0.0
+    };
+    let (mut speed, mut from) = (speed0, from0);
     let mut vehicle_changed = false;
     for (knob, v) in knobs {
         let v = *v;

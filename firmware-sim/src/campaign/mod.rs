@@ -34,6 +34,9 @@ pub struct Varied {
     pub knob: Knob,
     /// How it is drawn.
     pub dist: Dist,
+    /// The range every draw is kept in (an unbounded normal's rare draw
+    /// beyond six standard deviations is clamped to it).
+    pub bounds: (f64, f64),
 }
 
 /// A checked campaign of a vehicle of `N` rotors.
@@ -80,7 +83,10 @@ impl<const N: usize> Campaign<N> {
     /// Run `k`'s scenario: the base with its draws applied, its sensors
     /// seeded by the run. Errors name the run and the draw.
     pub fn scenario(&self, k: u64) -> Result<(Scenario<N>, Vec<f64>), String> {
-        let draw = |v: &Varied| v.dist.sample(&mut draw::stream(self.seed, k, &v.column));
+        let draw = |v: &Varied| {
+            let x = v.dist.sample(&mut draw::stream(self.seed, k, &v.column));
+            x.clamp(v.bounds.0, v.bounds.1)
+        };
         let drawn: Vec<f64> = self.varied.iter().map(draw).collect();
         let mut s = self.base.clone();
         s.sensors.seed = draw::stream(self.seed, k, "sensors").next_u64();

@@ -200,7 +200,8 @@ pub fn write_all<const N: usize>(
 }
 
 /// Rows read from JSON-lines files (chunks flown apart), checked against
-/// `c`: each run in range, of `c`'s draws, and no run twice; in index order.
+/// `c`: every run of it once, each with the draws `c` gives it and the
+/// criteria its figures break; in index order.
 pub fn read_rows<const N: usize>(
     c: &Campaign<N>,
     files: &[std::path::PathBuf],
@@ -214,17 +215,9 @@ pub fn read_rows<const N: usize>(
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
         {
-            let at = || format!("{} line {}", f.display(), i + 1);
-            let row: RunRow = serde_json::from_str(line).map_err(|e| format!("{}: {e}", at()))?;
-            if row.run >= c.runs || row.drawn.len() != c.varied.len() {
-                return Err(format!(
-                    "{}: run {} is not of this campaign ({} runs, {} draws)",
-                    at(),
-                    row.run,
-                    c.runs,
-                    c.varied.len()
-                ));
-            }
+            let at = format!("{} line {}", f.display(), i + 1);
+            let row: RunRow = serde_json::from_str(line).map_err(|e| format!("{at}: {e}"))?;
+            check_row(c, &row).map_err(|e| format!("{at}: run {}: {e}", row.run))?;
             rows.push(row);
         }
     }
@@ -232,5 +225,39 @@ pub fn read_rows<const N: usize>(
     if let Some(w) = rows.windows(2).find(|w| w[0].run == w[1].run) {
         return Err(format!("run {} is given twice", w[0].run));
     }
+    if rows.len() as u64 != c.runs {
+        let missing = (0..c.runs).find(|k| rows.get(*k as usize).is_none_or(|r| r.run != *k));
+        let first = missing.map_or(String::new(), |k| format!(", the first missing is run {k}"));
+        let n = c.runs - rows.len() as u64;
+        return Err(format!(
+            "{n} of the campaign's {} runs are missing{first}",
+            c.runs
+        ));
+    }
     Ok(rows)
+}
+
+/// A row is of `c`: its run in range, the draws `c` gives that run, and
+/// the criteria broken that its figures break.
+fn check_row<const N: usize>(c: &Campaign<N>, row: &RunRow) -> Result<(), String> {
+    if row.run >= c.runs {
+        return Err(format!("not of this campaign ({} runs)", c.runs));
+    }
+    let (_, drawn) = c.scenario(row.run)?;
+    if drawn != row.drawn {
+        return Err("its draws are not this campaign's (another file or seed?)".into());
+    }
+    let broken: Vec<String> = c
+        .criteria
+        .broken(&row.figures)
+        .into_iter()
+        .map(String::from)
+        .collect();
+    if broken != row.broken {
+        return Err(format!(
+            "its figures break {broken:?}, the row says {:?}",
+            row.broken
+        ));
+    }
+    Ok(())
 }
