@@ -303,6 +303,10 @@ impl<const N: usize> FlightController<N> {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }
+        if let Some(a) = self.failover.accel_limit(&g.failover) {
+            // Failed rotors: ask no more than the held attitude can give.
+            pos.accel_max = pos.accel_max.min(a);
+        }
         let t = &mut self.navigator.targets;
         let force = match t.translation {
             Translation::Hold => {

@@ -16,6 +16,10 @@ use crate::topics::Log;
 /// Time between two STATUSTEXTs about a clamped attitude target, s.
 const CLAMP_TEXT_EVERY: f64 = 1.0;
 
+/// The least acceleration a position reference keeps while rotors are
+/// failed, m/s^2 (an attitude at the set's edge still moves).
+pub const ACCEL_FLOOR: f64 = 0.3;
+
 /// How a target attitude without the margin is replaced (FD_ATT_MODE).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AttitudeChoice {
@@ -38,6 +42,9 @@ pub struct FailoverSettings {
     pub choice: AttitudeChoice,
     /// FD_TORQUE_MAX: largest torque asked for while rotors are failed, N m.
     pub torque_max: f64,
+    /// FD_ACC_SHARE: share of the held attitude's force margin a position
+    /// reference accelerates with while rotors are failed (0: no limit).
+    pub accel_share: f64,
     /// COM_ACT_FAIL_ACT: what a double failure (or worse) does once turned.
     pub action: FailsafeAction,
 }
@@ -66,8 +73,9 @@ pub struct Failover {
     set: Option<FeasibleSet>,
     /// The supply's share of the drives' top speed (None: full).
     supply: Option<f64>,
-    /// The last target clamped and what it became.
-    last: Option<(UnitQuaternion<f64>, UnitQuaternion<f64>)>,
+    /// The last target clamped, what it became, and that attitude's hover
+    /// margin (share of the weight).
+    last: Option<(UnitQuaternion<f64>, UnitQuaternion<f64>, f64)>,
     /// When a clamp was last told, s.
     told: Option<f64>,
 }
@@ -179,7 +187,7 @@ impl Failover {
         log: &mut Log,
     ) -> UnitQuaternion<f64> {
         let Some(set) = &self.set else { return *q };
-        if let Some((from, to)) = self.last {
+        if let Some((from, to, _)) = self.last {
             if from == *q {
                 return to;
             }
@@ -213,8 +221,22 @@ impl Failover {
                 to
             }
         };
-        self.last = Some((*q, to));
+        let margin = set.margin(&to.inverse_transform_vector(&-Vector3::z()));
+        self.last = Some((*q, to, margin));
         to
+    }
+
+    /// The largest acceleration a position reference may ask while rotors
+    /// are failed, m/s^2: the share FD_ACC_SHARE of what the held
+    /// attitude's margin leaves in every direction (margin times g), at
+    /// least [`ACCEL_FLOOR`] (the rest holds the attitude and meets
+    /// disturbances); None with every rotor working, before an attitude is
+    /// held, or with the share 0.
+    pub fn accel_limit(&self, s: &FailoverSettings) -> Option<f64> {
+        self.set.as_ref()?;
+        let (_, _, margin) = self.last?;
+        (s.accel_share > 0.0)
+            .then(|| (margin * omni_model::GRAVITY * s.accel_share).max(ACCEL_FLOOR))
     }
 }
 
@@ -236,7 +258,32 @@ mod tests {
             target: 0.1,
             choice: AttitudeChoice::Nearest,
             torque_max: 4.0,
+            accel_share: 0.5,
             action: FailsafeAction::Land,
+        }
+    }
+
+    #[test]
+    fn the_reference_accelerates_with_a_share_of_the_held_attitudes_margin() {
+        let v = Vehicle::paper_default();
+        let (mut f, mut log, s) = (Failover::default(), Log::default(), settings());
+        assert_eq!(f.accel_limit(&s), None, "no failure: no limit");
+        let failed: [bool; 8] = std::array::from_fn(|i| i == 1);
+        f.failed(&v, &failed, &s, &mut log);
+        assert_eq!(f.accel_limit(&s), None, "no attitude held yet");
+        let set = FeasibleSet::new(&v, &failed).unwrap();
+        for roll in [0.0, 0.8, 1.6, 2.4] {
+            let q = UnitQuaternion::from_euler_angles(roll, 0.3, 0.0);
+            let to = f.clamp(&q, &s, 0.0, &mut log);
+            let m = set.margin(&to.inverse_transform_vector(&-Vector3::z()));
+            let want = (m * omni_model::GRAVITY * 0.5).max(ACCEL_FLOOR);
+            let got = f.accel_limit(&s).unwrap();
+            assert!((got - want).abs() < 1e-12, "roll {roll}: {got} vs {want}");
+            let off = FailoverSettings {
+                accel_share: 0.0,
+                ..s
+            };
+            assert_eq!(f.accel_limit(&off), None, "FD_ACC_SHARE 0: no limit");
         }
     }
 

@@ -109,6 +109,7 @@ impl Gains {
                 margin: p.get(FD_ATT_MARGIN),
                 target: p.get(FD_ATT_TARGET),
                 torque_max: p.get(FD_TORQUE_MAX),
+                accel_share: p.get(FD_ACC_SHARE),
                 choice: if p.get(FD_ATT_MODE) == 1 {
                     AttitudeChoice::Strongest
                 } else {
