@@ -169,7 +169,10 @@ def test_mavsdk_manual_control_moves_it_in_posctl_and_keeps_it(binary):
     track, att = seen["track"], seen["attitude"]
     t0 = next(t for t, *_ in track if t > 10.0)  # the sticks' part, after the takeoff
     part = [p for p in track if p[0] >= t0]
-    assert max(math.hypot(p[4], p[5]) for p in part) > 1.0, "the sticks moved it"
+    # Moved: over 200 draws of these sticks in simulation time the slowest
+    # top speed was 0.86 m/s (sticks.rs; a fresh-clone run here reached
+    # 0.96 m/s, so 1.0 was too tight for random sticks).
+    assert max(math.hypot(p[4], p[5]) for p in part) > 0.5, "the sticks moved it"
     turned = sum(abs(math.remainder(b[3] - a[3], math.tau)) for a, b in zip(att, att[1:]) if a[0] >= t0)
     assert turned > 1.0, turned
     fastest = max(part, key=lambda p: math.sqrt(p[4] ** 2 + p[5] ** 2 + p[6] ** 2))

@@ -80,14 +80,20 @@ impl RunRow {
 }
 
 impl<const N: usize> Campaign<N> {
-    /// Run `k`'s scenario: the base with its draws applied, its sensors
-    /// seeded by the run. Errors name the run and the draw.
-    pub fn scenario(&self, k: u64) -> Result<(Scenario<N>, Vec<f64>), String> {
+    /// Run `k`'s draws, in [`Campaign::varied`]'s order, each inside its
+    /// knob's bounds.
+    pub fn draws(&self, k: u64) -> Vec<f64> {
         let draw = |v: &Varied| {
             let x = v.dist.sample(&mut draw::stream(self.seed, k, &v.column));
             x.clamp(v.bounds.0, v.bounds.1)
         };
-        let drawn: Vec<f64> = self.varied.iter().map(draw).collect();
+        self.varied.iter().map(draw).collect()
+    }
+
+    /// Run `k`'s scenario: the base with its draws applied, its sensors
+    /// seeded by the run. Errors name the run and the draw.
+    pub fn scenario(&self, k: u64) -> Result<(Scenario<N>, Vec<f64>), String> {
+        let drawn = self.draws(k);
         let mut s = self.base.clone();
         s.sensors.seed = draw::stream(self.seed, k, "sensors").next_u64();
         s.wind.seed = draw::stream(self.seed, k, "wind").next_u64();

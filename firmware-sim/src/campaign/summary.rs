@@ -243,8 +243,7 @@ fn check_row<const N: usize>(c: &Campaign<N>, row: &RunRow) -> Result<(), String
     if row.run >= c.runs {
         return Err(format!("not of this campaign ({} runs)", c.runs));
     }
-    let (_, drawn) = c.scenario(row.run)?;
-    if drawn != row.drawn {
+    if c.draws(row.run) != row.drawn {
         return Err("its draws are not this campaign's (another file or seed?)".into());
     }
     let broken: Vec<String> = c
