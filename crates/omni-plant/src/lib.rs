@@ -357,28 +357,6 @@ impl<const N: usize> Plant<N> {
         self.on_ground
     }
 
-    /// Sets the wind (its turbulence starts from rest); it pushes a
-    /// vehicle with airframe drag only.
-    pub fn set_wind(&mut self, config: wind::WindConfig) {
-        self.wind = wind::Wind::new(config);
-        self.air = self.wind.velocity();
-    }
-
-    /// The wind.
-    pub fn wind(&self) -> &wind::Wind {
-        &self.wind
-    }
-
-    /// The airframe drag at body velocity `v` (FRD, m/s) and attitude `q`,
-    /// body FRD, N.
-    #[inline]
-    fn airframe_drag(&self, q: &UnitQuaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-        match &self.drag {
-            Some(k) => wind::drag(k, &(v - q.inverse_transform_vector(&self.air))),
-            None => Vector3::zeros(),
-        }
-    }
-
     /// Sets the external wrench, held until changed.
     pub fn set_external(&mut self, wrench: ExternalWrench) {
         self.external = wrench;

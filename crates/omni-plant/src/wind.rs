@@ -111,6 +111,34 @@ impl Wind {
     }
 }
 
+impl<const N: usize> crate::Plant<N> {
+    /// Sets the wind (its turbulence starts from rest); it pushes a
+    /// vehicle with airframe drag only.
+    pub fn set_wind(&mut self, config: WindConfig) {
+        self.wind = Wind::new(config);
+        self.air = self.wind.velocity();
+    }
+
+    /// The wind.
+    pub fn wind(&self) -> &Wind {
+        &self.wind
+    }
+
+    /// The airframe drag at body velocity `v` (FRD, m/s) and attitude `q`,
+    /// body FRD, N (the air's velocity held over the step).
+    #[inline]
+    pub(crate) fn airframe_drag(
+        &self,
+        q: &nalgebra::UnitQuaternion<f64>,
+        v: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        match &self.drag {
+            Some(k) => drag(k, &(v - q.inverse_transform_vector(&self.air))),
+            None => Vector3::zeros(),
+        }
+    }
+}
+
 /// The airframe drag, body FRD, N: `half_rho_cda` is 1/2 rho C_D A per
 /// body axis (N s^2/m^2), `air` the air-relative velocity, body FRD, m/s.
 #[inline]

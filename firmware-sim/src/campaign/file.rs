@@ -14,7 +14,7 @@ use super::draw::Dist;
 use super::judge::Criteria;
 use super::knob::{Knob, NAMES};
 use super::{Campaign, Varied};
-use crate::scenario::Scenario;
+use crate::scenario::{read, Scenario};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -243,13 +243,6 @@ impl Src<'_> {
         };
         Ok((criteria, rate))
     }
-}
-
-fn read(path: &Path) -> Result<String, FileError> {
-    std::fs::read_to_string(path).map_err(|source| FileError::Io {
-        path: path.display().to_string(),
-        source,
-    })
 }
 
 /// The campaign's scenario file, relative to the campaign's folder.

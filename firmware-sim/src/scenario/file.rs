@@ -414,7 +414,8 @@ pub fn rotor_count(path: &Path) -> Result<usize, FileError> {
     Ok(s.vehicle_file(&raw, path.parent())?.rotor_count())
 }
 
-fn read(path: &Path) -> Result<String, FileError> {
+/// A file's text, or the error naming it.
+pub(crate) fn read(path: &Path) -> Result<String, FileError> {
     std::fs::read_to_string(path).map_err(|source| FileError::Io {
         path: path.display().to_string(),
         source,

@@ -27,6 +27,7 @@ use omni_plant::wind::WindConfig;
 use omni_plant::{ExternalWrench, PlantConfig, State};
 use serde::Deserialize;
 
+pub(crate) use file::read;
 pub use file::rotor_count;
 pub use fleet::Seat;
 pub use fly::{csv_header, fly, run, run_until, Flight, Headless, Outcome, Row, Shell};
