@@ -4,11 +4,25 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 cargo fmt --all -- --check
+# The Python packages install while Rust builds (pip waits on the network
+# and the disk; the build on the cores).
+venv_log=$(mktemp)
+scripts/venv.sh >"$venv_log" 2>&1 &
+venv_pid=$!
 cargo clippy --all-targets --release -- -D warnings
 # Builds target/release/omni-sitl too (firmware-sim has integration tests).
-cargo test --workspace --release
+# Examples are left to clippy's check above: building them for real took
+# a tenth of the build, and they are tools, not tests.
+cargo test --workspace --release --lib --bins --tests
+cargo test --workspace --release --doc
 test -x target/release/omni-sitl
-python=$(scripts/venv.sh)
+if ! wait "$venv_pid"; then
+  cat "$venv_log" >&2
+  echo "test.sh: setting up .venv failed" >&2
+  exit 1
+fi
+python=$(tail -n 1 "$venv_log")
+rm -f "$venv_log"
 export OMNI_SITL="$PWD/target/release/omni-sitl"
 # The system tests mostly wait on the vehicle's clock (their CPU is a fifth
 # of their time): two workers, one test file each at a time, so the clients'

@@ -11,7 +11,7 @@
 //! The fast tier (CI) flies a 25-degree grid (level included), 4 random rotations, and the
 //! pushes on a 45-degree grid; the full sweep (15-degree grid, 20 random
 //! rotations, pushes on the 15-degree grid) is
-//!   cargo test --release -p firmware-sim --test sweep -- --ignored --nocapture
+//!   cargo test --release -p firmware-sim --test all -- sweep:: --ignored --nocapture
 
 use std::path::PathBuf;
 
@@ -208,7 +208,7 @@ fn every_shipped_vehicle_is_still_at_every_attitude_fast_tier() {
 }
 
 #[test]
-#[ignore = "the full sweep (a few minutes): cargo test --release -p firmware-sim --test sweep -- --ignored"]
+#[ignore = "the full sweep (a few minutes): cargo test --release -p firmware-sim --test all -- sweep:: --ignored"]
 fn every_shipped_vehicle_is_still_at_every_attitude_full_sweep() {
     run(&Tier {
         grid: 15.0,
