@@ -203,6 +203,12 @@ impl<const N: usize> Band<N> {
         })
     }
 
+    /// The least forward and reverse thrust magnitudes clear of the band,
+    /// per rotor, N (zero for one-way rotors' forward edge).
+    pub fn edges(&self) -> (RotorVector<N>, RotorVector<N>) {
+        (self.delta_up, self.delta_down)
+    }
+
     /// The speed (rad/s) of rotor `i` at its band's edge on its side.
     pub fn edge_speed(&self, i: usize, v: &Vehicle<N>) -> f64 {
         let mut u = RotorVector::<N>::zeros();

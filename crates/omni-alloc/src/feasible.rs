@@ -20,6 +20,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use omni_model::{Vehicle, GRAVITY};
 
 use crate::analysis::{sphere, Pure, PureWrenchLp};
+use crate::clearance::Clearance;
 use crate::AllocError;
 
 /// Directions the radial function is solved at (an LP each).
@@ -33,6 +34,9 @@ pub struct FeasibleSet {
     candidates: Vec<(Vector3<f64>, f64, f64)>,
     /// The candidates' spacing, rad.
     spacing: f64,
+    /// The band clearance of hovers ([`Clearance`]) and its value at each
+    /// candidate, N (when found).
+    clearance: Option<(Clearance, Vec<f64>)>,
 }
 
 impl FeasibleSet {
@@ -52,6 +56,7 @@ impl FeasibleSet {
         let mut set = FeasibleSet {
             candidates,
             spacing: (4.0 * std::f64::consts::PI / CANDIDATES as f64).sqrt(),
+            clearance: None,
         };
         for k in 0..set.candidates.len() {
             let m = set.margin(&set.candidates[k].0);
@@ -73,12 +78,37 @@ impl FeasibleSet {
                 .map(|&(d, l, _)| (d, (1.0 + l) * k - 1.0, 0.0))
                 .collect(),
             spacing: self.spacing,
+            clearance: None,
         };
         for i in 0..set.candidates.len() {
             let m = set.margin(&set.candidates[i].0);
             set.candidates[i].2 = m;
         }
-        set
+        match &self.clearance {
+            Some((c, _)) => set.with_clearance(c.with_limits_scaled(k)),
+            None => set,
+        }
+    }
+
+    /// The same set judging attitudes by their band clearance `c` too
+    /// (found at every candidate now, about 3 ms).
+    pub fn with_clearance(mut self, c: Clearance) -> FeasibleSet {
+        let at = self.candidates.iter().map(|(d, _, _)| c.at(d)).collect();
+        self.clearance = Some((c, at));
+        self
+    }
+
+    /// The band clearance of a hover with world up along `up` (body FRD,
+    /// any length), N; None when not judged.
+    pub fn clearance(&self, up: &Vector3<f64>) -> Option<f64> {
+        let (c, _) = self.clearance.as_ref()?;
+        Some(c.at(&up.normalize()))
+    }
+
+    /// Whether a hover at `up` keeps `clear` newtons of band clearance
+    /// (true when clearance is not judged).
+    pub fn clear(&self, up: &Vector3<f64>, clear: f64) -> bool {
+        self.clearance(up).is_none_or(|c| c >= clear)
     }
 
     /// The hover margin with world up along `up` (body FRD, any length):
@@ -147,15 +177,32 @@ impl FeasibleSet {
     /// moved along the great circle towards `up` to where the margin is
     /// just `margin` (bisection). None when no attitude has that margin.
     pub fn nearest(&self, up: &Vector3<f64>, margin: f64) -> Option<Vector3<f64>> {
+        self.nearest_clear(up, margin, f64::NEG_INFINITY)
+    }
+
+    /// [`FeasibleSet::nearest`] among the up directions that also keep
+    /// `clear` newtons of band clearance ([`FeasibleSet::clear`]).
+    pub fn nearest_clear(
+        &self,
+        up: &Vector3<f64>,
+        margin: f64,
+        clear: f64,
+    ) -> Option<Vector3<f64>> {
         let d = up.normalize();
-        if self.margin(&d) >= margin {
+        let ok = |u: &Vector3<f64>| self.margin(u) >= margin && self.clear(u, clear);
+        if ok(&d) {
             return Some(d);
         }
+        let cleared = |k: usize| match &self.clearance {
+            Some((_, at)) => at[k] >= clear,
+            None => true,
+        };
         let inside = self
             .candidates
             .iter()
-            .filter(|c| c.2 >= margin)
-            .map(|c| c.0)
+            .enumerate()
+            .filter(|(k, c)| c.2 >= margin && cleared(*k))
+            .map(|(_, c)| c.0)
             .fold(None, |b: Option<Vector3<f64>>, c| match b {
                 Some(b) if b.dot(&d) >= c.dot(&d) => Some(b),
                 _ => Some(c),
@@ -170,7 +217,7 @@ impl FeasibleSet {
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..12 {
             let mid = 0.5 * (lo + hi);
-            if self.margin(&at(mid)) >= margin {
+            if ok(&at(mid)) {
                 lo = mid;
             } else {
                 hi = mid;

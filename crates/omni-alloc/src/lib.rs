@@ -20,6 +20,7 @@ mod active_set;
 pub mod analysis;
 pub mod attitude;
 pub mod band;
+pub mod clearance;
 pub mod exact;
 pub mod feasible;
 mod qp;

@@ -7,6 +7,8 @@
 //! multirotor, when the rest cannot give every wrench).
 
 use nalgebra::{UnitQuaternion, Vector3};
+use omni_alloc::band::Band;
+use omni_alloc::clearance::Clearance;
 use omni_alloc::feasible::{turn_between, FeasibleSet};
 use omni_model::Vehicle;
 
@@ -45,6 +47,11 @@ pub struct FailoverSettings {
     /// FD_ACC_SHARE: share of the held attitude's force margin a position
     /// reference accelerates with while rotors are failed (0: no limit).
     pub accel_share: f64,
+    /// FD_BAND_CLEAR: least band clearance of an attitude held, N
+    /// (`omni_alloc::clearance`; 0: not judged).
+    pub band_clear: f64,
+    /// CA_BAND_MARGIN: the band's edges the clearance is measured from.
+    pub band_margin: f64,
     /// COM_ACT_FAIL_ACT: what a double failure (or worse) does once turned.
     pub action: FailsafeAction,
 }
@@ -112,6 +119,7 @@ impl Failover {
         }
         let set = match FeasibleSet::new(v, failed) {
             Ok(full) => {
+                let full = Self::judge_clearance(full, v, failed, s);
                 let capped = self.capped(&full);
                 self.full = Some(full);
                 capped
@@ -149,6 +157,24 @@ impl Failover {
             return Degraded::ActAfterTurn(action);
         }
         Degraded::Continue
+    }
+
+    /// `set` judging attitudes by their band clearance too, when
+    /// FD_BAND_CLEAR asks and the clearance can be found.
+    fn judge_clearance<const N: usize>(
+        set: FeasibleSet,
+        v: &Vehicle<N>,
+        failed: &[bool; N],
+        s: &FailoverSettings,
+    ) -> FeasibleSet {
+        if !(s.band_clear > 0.0) {
+            return set;
+        }
+        let edges = Band::new(v, s.band_margin).edges();
+        match Clearance::new(v, failed, &edges) {
+            Some(c) => set.with_clearance(c),
+            None => set,
+        }
     }
 
     /// `full` under the supply's cap (itself at full supply).
@@ -194,12 +220,15 @@ impl Failover {
         }
         let up = q.inverse_transform_vector(&-Vector3::z());
         let (best, best_margin) = set.best();
-        let to_up = if set.margin(&up) >= s.margin.min(best_margin) {
+        let clear = s.band_clear;
+        let to_up = if set.margin(&up) >= s.margin.min(best_margin) && set.clear(&up, clear) {
             None
         } else if s.choice == AttitudeChoice::Strongest || best_margin < s.target {
             Some(best)
         } else {
-            set.nearest(&up, s.target)
+            // Clear of the band if some attitude with the margin is.
+            set.nearest_clear(&up, s.target, clear)
+                .or_else(|| set.nearest(&up, s.target))
         };
         let to = match to_up {
             None => *q,
@@ -259,6 +288,8 @@ mod tests {
             choice: AttitudeChoice::Nearest,
             torque_max: 4.0,
             accel_share: 0.5,
+            band_clear: 0.0,
+            band_margin: 1.5,
             action: FailsafeAction::Land,
         }
     }
@@ -284,6 +315,43 @@ mod tests {
                 ..s
             };
             assert_eq!(f.accel_limit(&off), None, "FD_ACC_SHARE 0: no limit");
+        }
+    }
+
+    #[test]
+    fn a_level_hover_with_a_rotor_out_is_tilted_clear_of_the_band() {
+        let v = Vehicle::paper_default();
+        let level = UnitQuaternion::identity();
+        let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
+        for rotor in 0..8 {
+            let failed: [bool; 8] = std::array::from_fn(|i| i == rotor);
+            let judged = FailoverSettings {
+                margin: 0.04,
+                band_clear: 1.0,
+                ..settings()
+            };
+            let (mut f, mut log) = (Failover::default(), Log::default());
+            f.failed(&v, &failed, &judged, &mut log);
+            let to = f.clamp(&level, &judged, 0.0, &mut log);
+            // Level leaves a working rotor at zero thrust whatever the
+            // null space does: a few degrees away it is clear.
+            let edges = Band::new(&v, 1.5).edges();
+            let c = Clearance::new(&v, &failed, &edges).unwrap();
+            assert!(c.at(&up(&level)) < 0.0, "rotor {rotor}");
+            assert!(c.at(&up(&to)) >= 1.0 - 1e-9, "rotor {rotor}: {to:?}");
+            let set = FeasibleSet::new(&v, &failed).unwrap();
+            assert!(set.margin(&up(&to)) >= 0.1 - 1e-9, "rotor {rotor}");
+            let turned = level.angle_to(&to).to_degrees();
+            assert!((1.0..8.0).contains(&turned), "rotor {rotor}: {turned}");
+            assert!(log.take().iter().any(|e| e.text.contains("instead")));
+            // Not judged (FD_BAND_CLEAR 0): level has the margin, kept.
+            let off = FailoverSettings {
+                band_clear: 0.0,
+                ..judged
+            };
+            let (mut f, mut log) = (Failover::default(), Log::default());
+            f.failed(&v, &failed, &off, &mut log);
+            assert_eq!(f.clamp(&level, &off, 0.0, &mut log), level, "rotor {rotor}");
         }
     }
 

@@ -110,6 +110,8 @@ impl Gains {
                 target: p.get(FD_ATT_TARGET),
                 torque_max: p.get(FD_TORQUE_MAX),
                 accel_share: p.get(FD_ACC_SHARE),
+                band_clear: p.get(FD_BAND_CLEAR),
+                band_margin: p.get(CA_BAND_MARGIN),
                 choice: if p.get(FD_ATT_MODE) == 1 {
                     AttitudeChoice::Strongest
                 } else {

@@ -1,9 +1,10 @@
 //! Rotor failures during attitude holds (the failure issue's measurement):
 //! take off level to 3 m, hold an attitude, a rotor fails 10 s in, the
 //! next 7 s judged in simulation time. The default vehicle, 8 attitudes x
-//! 8 rotors; the figures are floors measured on this code (32 of 64 still
-//! and in place, none on the ground; without the feasible-attitude clamp
-//! and the torque cap: 20 and 24).
+//! 8 rotors; the figures are floors measured on this code (53 of 64 still
+//! and in place, none on the ground; without the band clearance,
+//! FD_BAND_CLEAR 0: 35; without the feasible-attitude clamp and the
+//! torque cap: 20 and 24).
 
 use firmware_sim::failure_sweep::{fly_failure, FailureHold, FailureJudged, TABLE_ATTITUDES};
 use nalgebra::UnitQuaternion;
@@ -44,7 +45,7 @@ fn single_failures_at_eight_attitudes_keep_the_vehicle() {
         .map(|c| (c.0, c.1))
         .collect();
     eprintln!("{still} of 64 still and in place; on the ground: {grounded:?}");
-    assert!(still >= 32, "{still} of 64 still and in place");
+    assert!(still >= 53, "{still} of 64 still and in place");
     assert!(grounded.is_empty(), "{grounded:?}");
     // Measured: at most 1.68 m of sink and 3.06 m of drift (large turns).
     let worst = cases.iter().map(|c| c.2.sank).fold(f64::MIN, f64::max);
@@ -163,9 +164,9 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
         }
     }
     assert!(cases >= 2, "{cases} cases");
-    // Not yet what the issue asks (every one): a floor, measured 18 of 48
+    // Not yet what the issue asks (every one): a floor, measured 19 of 48
     // landed within 1 m below 1 m/s (most level cases; the roll-90 holds
     // and the pairs that leave only a sliver of attitudes crash).
     let good = cases - bad.len();
-    assert!(good >= 18, "{good} of {cases} good; the rest: {bad:#?}");
+    assert!(good >= 19, "{good} of {cases} good; the rest: {bad:#?}");
 }

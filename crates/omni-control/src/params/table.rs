@@ -84,6 +84,7 @@ parameters! {
     FD_ATT_TARGET: f64 = 0.1, [0.0, 2.0], "", "after a rotor failure: hover margin of the attitude held instead of one without FD_ATT_MARGIN";
     FD_ATT_MODE: i32 = 0, [0, 1], "", "after a rotor failure, an attitude without the margin becomes: 0 the nearest with it, 1 the one of largest margin";
     FD_TORQUE_MAX: f64 = 4.0, [0.1, 1000.0], "N m", "largest torque the controller asks for while rotors are failed";
+    FD_BAND_CLEAR: f64 = 1.0, [0.0, 10.0], "N", "after a rotor failure: least band clearance (thrust kept from every working rotor's band) of an attitude held (0: not judged)";
     FD_ACC_SHARE: f64 = 0.0, [0.0, 1.0], "", "after a rotor failure: share of the held attitude's force margin a position reference accelerates with (0: no limit)";
     COM_ACT_FAIL_ACT: i32 = 2, [0, 3], "", "after a double rotor failure, once turned: 0 none, 1 hold, 2 land, 3 return";
     MC_ORBIT_RAD_MAX: f64 = 1000.0, [1.0, 10000.0], "m", "largest orbit radius (DO_ORBIT's are clipped to it, as PX4)";
@@ -98,11 +99,11 @@ parameters! {
     // modes' REF_ACC_MAX and REF_ANGACC_MAX drove 8 of 30 draws 1-30 m off
     // the reference (one into the ground), and with the extension axes too
     // lost all 30 (saturated 90-99 % of the time); at these, 60 such draws
-    // stay within 0.53 m (firmware-sim's tests/sticks.rs).
+    // stay within 0.53 m (firmware-sim's tests/all/sticks.rs).
     MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding)";
     REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
-    // at 150 deg/s stay within 0.53 m of the reference (tests/sticks.rs,
+    // at 150 deg/s stay within 0.53 m of the reference (firmware-sim's tests/all/sticks.rs,
     // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of
     // MAVSDK's manual_control.py's sticks left those bounds (up to 22 m/s),
     // and the default was 45 for it.
