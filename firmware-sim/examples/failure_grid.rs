@@ -1,4 +1,5 @@
-//! The failure issue's grid, measured (not yet a test): every single rotor
+//! The failure issue's grid, measured (its tiers are tests in
+//! firmware-sim/tests/all/failures.rs): every single rotor
 //! failure at every attitude of a grid (roll 0..180, pitch -75..75, step
 //! STEP degrees) on a shipped vehicle; counts of cases still and in place
 //! (sank < 0.5 m, drift < 0.5 m, still within 5 s: rates < 0.01 rad/s,
@@ -6,8 +7,7 @@
 //!   cargo run --release -p firmware-sim --example failure_grid -- VEHICLE [STEP]
 //! VEHICLE: a file name in crates/omni-model/vehicles (paper-octorotor, ...).
 
-use firmware_sim::failure_sweep::{fly_failure, FailureHold};
-use firmware_sim::sweep::grid;
+use firmware_sim::failure_sweep::failure_grid;
 use omni_model::{with_rotor_count, Vehicle};
 
 fn main() -> anyhow::Result<()> {
@@ -24,28 +24,10 @@ fn main() -> anyhow::Result<()> {
 }
 
 fn run<const N: usize>(v: &Vehicle<N>, path: &str, step: f64) -> anyhow::Result<()> {
-    let (mut cases, mut still, mut ground, mut worst) = (0, 0, 0, 0.0f64);
-    for q in grid(step) {
-        for i in 0..N {
-            let failed: [bool; N] = std::array::from_fn(|k| k == i);
-            let j = fly_failure(
-                v,
-                &FailureHold {
-                    attitude: q,
-                    noisy: false,
-                    failed,
-                },
-            );
-            cases += 1;
-            worst = worst.max(j.sank);
-            ground += (j.sank > 2.9) as usize;
-            still += (j.flying
-                && j.sank < 0.5
-                && j.horizontal < 0.5
-                && j.late_rate < 0.01
-                && j.late_offset < 0.05) as usize;
-        }
-    }
-    println!("{path}: {cases} cases, {still} still and in place, {ground} on the ground, deepest sink {worst:.2} m");
+    let c = failure_grid(v, step);
+    println!(
+        "{path}: {} cases, {} still and in place, {} on the ground, {} turned untold, deepest sink {:.2} m",
+        c.cases, c.still, c.ground, c.untold, c.deepest
+    );
     Ok(())
 }

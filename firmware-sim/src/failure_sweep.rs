@@ -126,6 +126,60 @@ pub fn fly_failure_with<const N: usize>(
     j
 }
 
+impl FailureJudged {
+    /// The criterion: flying, never 0.5 m below the held altitude
+    /// nor 0.5 m away horizontally, and still from [`STILL_AFTER_S`] s on
+    /// (rates below 0.01 rad/s, within 5 cm).
+    pub fn still_in_place(&self) -> bool {
+        self.flying
+            && self.sank < 0.5
+            && self.horizontal < 0.5
+            && self.late_rate < 0.01
+            && self.late_offset < 0.05
+    }
+}
+
+/// What every single rotor failure at every attitude of a grid gave.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GridCounts {
+    /// Cases flown (attitudes x rotors).
+    pub cases: usize,
+    /// Still and in place ([`FailureJudged::still_in_place`]).
+    pub still: usize,
+    /// Sunk to the ground (more than 2.9 m below the 3 m hold).
+    pub ground: usize,
+    /// Still cases that ended more than 2 degrees from their command
+    /// without a STATUSTEXT saying where they turned to.
+    pub untold: usize,
+    /// Deepest sink of any case, m.
+    pub deepest: f64,
+}
+
+/// Every single rotor failure at every attitude of `sweep::grid(step)`
+/// (roll 0..180, pitch -75..75), noise off, default parameters.
+pub fn failure_grid<const N: usize>(v: &Vehicle<N>, step: f64) -> GridCounts {
+    let mut c = GridCounts::default();
+    for q in crate::sweep::grid(step) {
+        for i in 0..N {
+            let failed: [bool; N] = std::array::from_fn(|k| k == i);
+            let h = FailureHold {
+                attitude: q,
+                noisy: false,
+                failed,
+            };
+            let j = fly_failure(v, &h);
+            c.cases += 1;
+            c.deepest = c.deepest.max(j.sank);
+            c.ground += usize::from(j.sank > 2.9);
+            let still = j.still_in_place();
+            c.still += usize::from(still);
+            let told = j.said.iter().any(|s| s.contains("instead"));
+            c.untold += usize::from(still && j.turned > 2.0 && !told);
+        }
+    }
+    c
+}
+
 /// Whether some attitude of the vehicle with these rotors failed hovers
 /// (the LP along some direction reaches the weight).
 pub fn hover_possible<const N: usize>(v: &Vehicle<N>, failed: &[bool; N]) -> bool {

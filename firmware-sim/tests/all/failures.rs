@@ -6,7 +6,9 @@
 //! FD_BAND_CLEAR 0: 35; without the feasible-attitude clamp and the
 //! torque cap: 20 and 24).
 
-use firmware_sim::failure_sweep::{fly_failure, FailureHold, FailureJudged, TABLE_ATTITUDES};
+use firmware_sim::failure_sweep::{
+    failure_grid, fly_failure, FailureHold, FailureJudged, TABLE_ATTITUDES,
+};
 use nalgebra::UnitQuaternion;
 use omni_model::Vehicle;
 
@@ -31,14 +33,67 @@ fn every_case(noisy: bool) -> Vec<((f64, f64), usize, FailureJudged)> {
     out
 }
 
-fn still_in_place(j: &FailureJudged) -> bool {
-    j.flying && j.sank < 0.5 && j.horizontal < 0.5 && j.late_rate < 0.01 && j.late_offset < 0.05
+fn shipped<const N: usize>(name: &str) -> Vehicle<N> {
+    let path = format!(
+        "{}/../crates/omni-model/vehicles/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Vehicle::<N>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle")
+}
+
+/// The grid, every single failure on every shipped vehicle that
+/// stays fully actuated, judged by its criterion: floors measured on this
+/// code (the criterion is not yet met everywhere: ARCHITECTURE.md, known
+/// gaps). Every case still and turned says where it turned.
+fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize) {
+    let c = failure_grid(&shipped::<N>(name), step);
+    eprintln!("{name} at {step} degrees: {c:?}");
+    assert!(c.still >= still, "{name}: {c:?}");
+    assert!(c.ground <= ground, "{name}: {c:?}");
+    assert_eq!(c.untold, 0, "{name}: {c:?}");
+}
+
+/// CI's fast tier: the 60-degree grid (12 attitudes), each vehicle a
+/// test of its own (they run side by side).
+#[test]
+fn single_failures_over_a_coarse_grid_paper_octorotor_floor() {
+    grid_floor::<8>("paper-octorotor", 60.0, 71, 0);
+}
+
+#[test]
+fn single_failures_over_a_coarse_grid_skewed_octorotor_floor() {
+    grid_floor::<8>("skewed-octorotor", 60.0, 80, 2);
+}
+
+#[test]
+fn single_failures_over_a_coarse_grid_dodecarotor_floor() {
+    grid_floor::<12>("dodecarotor", 60.0, 144, 0);
+}
+
+/// The full 15-degree grid (1144, 1144 and 1716 cases, minutes each):
+///   cargo test --release -p firmware-sim --test all -- failures:: --ignored --nocapture
+#[test]
+#[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
+fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
+    grid_floor::<8>("paper-octorotor", 15.0, 872, 0);
+}
+
+#[test]
+#[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
+fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
+    grid_floor::<8>("skewed-octorotor", 15.0, 952, 8);
+}
+
+#[test]
+#[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
+fn single_failures_over_the_15_degree_grid_dodecarotor_floor() {
+    grid_floor::<12>("dodecarotor", 15.0, 1716, 0);
 }
 
 #[test]
 fn single_failures_at_eight_attitudes_keep_the_vehicle() {
     let cases = every_case(false);
-    let still = cases.iter().filter(|c| still_in_place(&c.2)).count();
+    let still = cases.iter().filter(|c| c.2.still_in_place()).count();
     let grounded: Vec<_> = cases
         .iter()
         .filter(|c| c.2.sank > 2.9)
@@ -65,10 +120,10 @@ fn single_failures_at_eight_attitudes_keep_the_vehicle() {
                 j.said
             );
         } else {
-            assert!(still_in_place(j), "{att:?} {rotor}: not found, {j:?}");
+            assert!(j.still_in_place(), "{att:?} {rotor}: not found, {j:?}");
         }
         // A vehicle that turned away from its command said where to.
-        if j.turned > 2.0 && still_in_place(j) {
+        if j.turned > 2.0 && j.still_in_place() {
             assert!(
                 j.said.iter().any(|s| s.contains("instead")),
                 "{att:?} {rotor}: turned {} without a word: {:?}",
@@ -95,12 +150,7 @@ fn with_sensor_noise_no_single_failure_reaches_the_ground() {
 
 #[test]
 fn a_hexarotor_that_loses_a_rotor_is_underactuated_and_lands() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../crates/omni-model/vehicles/tilted-hexarotor.toml"
-    );
-    let v = omni_model::Vehicle::<6>::from_file(std::path::Path::new(path))
-        .expect("the shipped hexarotor");
+    let v = shipped::<6>("tilted-hexarotor");
     let mut failed = [false; 6];
     failed[0] = true;
     let h = FailureHold {
