@@ -91,7 +91,7 @@ impl FeasibleSet {
     }
 
     /// The same set judging attitudes by their band clearance `c` too
-    /// (found at every candidate now, about 3 ms).
+    /// (found at every candidate now: 600 queries, a fifth of the LPs' time).
     pub fn with_clearance(mut self, c: Clearance) -> FeasibleSet {
         let at = self.candidates.iter().map(|(d, _, _)| c.at(d)).collect();
         self.clearance = Some((c, at));
