@@ -427,8 +427,10 @@ def test_rotor_failure_injected_during_a_mission(sitl):
     # ideal drives; with bidirectional ones (issue 12: a band around zero,
     # a reversal delay) seven rotors' one-dimensional null space cannot keep
     # them clear of the band, each reversal loses a rotor for ~80 ms, and at
-    # 0.8 m along the leg it is 2.34 m behind, 2.31 m off the square, 0.27 m
-    # low, 1.1 deg (issue 13 is to bring this back).
+    # 0.8 m along the leg it was 2.34 m behind, 2.31 m off the square, 0.27 m
+    # low, 1.1 deg. With the band clearance (FD_BAND_CLEAR: the vehicle
+    # tilts 6 degrees to where no rotor sits at zero thrust) it is 0.80 m
+    # behind, 0.13 m off the square, 0.04 m low, 5.1 deg (0.83 m along).
     assert before < 0.05, before
     assert after < 3.0, after
     assert off_path < 3.0, off_path
