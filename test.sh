@@ -4,8 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 cargo fmt --all -- --check
-# The Python packages install while Rust builds (pip waits on the network
-# and the disk; the build on the cores).
+# The Python packages install while Rust builds (measured: it saves
+# little, pip takes CPU too, but it waits on the network beside the build).
 venv_log=$(mktemp)
 scripts/venv.sh >"$venv_log" 2>&1 &
 venv_pid=$!

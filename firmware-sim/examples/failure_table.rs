@@ -34,11 +34,7 @@ fn main() {
                 params.clone(),
             );
             falls += (j.sank > 2.9) as usize;
-            let ok = j.sank < 0.5
-                && j.horizontal < 0.5
-                && j.late_rate < 0.01
-                && j.late_offset < 0.05
-                && j.flying;
+            let ok = j.still_in_place();
             good += ok as usize;
             println!(
                 "{r:4.0} {p:5.0} {:5} {:6.3} {:6.3} {:9.4} {:8.3} {:8.2} {:6.1} {} {}",
