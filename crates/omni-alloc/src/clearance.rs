@@ -137,7 +137,6 @@ impl Clearance {
             .iter()
             .map(|r| {
                 let u = r.force.dot(up) + t * r.null;
-                let limits = (r.limits.1 - u).min(u - r.limits.0);
                 if r.one_way {
                     // It may stop: only its top limit counts, and below
                     // zero it is outside.
@@ -147,6 +146,7 @@ impl Clearance {
                         f64::INFINITY
                     })
                 } else {
+                    let limits = (r.limits.1 - u).min(u - r.limits.0);
                     (u - r.delta.0).max(-u - r.delta.1).min(limits)
                 }
             })
