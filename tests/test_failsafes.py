@@ -431,9 +431,14 @@ def test_rotor_failure_injected_during_a_mission(sitl):
     # low, 1.1 deg. With the band clearance (FD_BAND_CLEAR: the vehicle
     # tilts 6 degrees to where no rotor sits at zero thrust) it is 0.80 m
     # behind, 0.13 m off the square, 0.04 m low, 5.1 deg (0.83 m along).
+    # With FD_ACC_SHARE 1 (the default: the reference slows to about 1 m/s
+    # and stops at each corner; ARCHITECTURE "Known gaps") 0.94 m behind
+    # while the reference brakes from 3 m/s, 0.42 m off the square, 0.05 m
+    # low, 5.05 deg (0.86 m along); at share 1 without the speed held it
+    # left the square by 5.09 m.
     assert before < 0.05, before
-    assert after < 3.0, after
-    assert off_path < 3.0, off_path
+    assert after < 2.0, after
+    assert off_path < 1.0, off_path
     assert sank < 0.4, sank
     assert tilt < 7.0, tilt
     final = sitl.track[-1]

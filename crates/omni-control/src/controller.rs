@@ -11,7 +11,7 @@ use crate::commander::battery::Level;
 use crate::commander::{Commander, FailsafeAction, LandDetector};
 use crate::demand;
 use crate::estimator::{Estimate, Estimator};
-use crate::failover::{Degraded, Failover, ACTION_DELAY};
+use crate::failover::{Degraded, Failover, ACTION_DELAY, FAILED_STOP};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::geofence::Fence;
@@ -304,8 +304,16 @@ impl<const N: usize> FlightController<N> {
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }
         if let Some(a) = self.failover.accel_limit(&g.failover) {
-            // Failed rotors: ask no more than the held attitude can give.
-            pos.accel_max = pos.accel_max.min(a);
+            // Failed rotors: ask no more than the held attitude can give, at
+            // a speed it stops from within FAILED_STOP at that share; a
+            // faster reference (the failure's) first slows at the full limit.
+            let (cruise, speed) = ((a * FAILED_STOP).sqrt(), self.pos_ref.velocity.norm());
+            if speed > cruise {
+                pos.rate_max = pos.rate_max.min((speed - pos.accel_max * dt).max(cruise));
+            } else {
+                pos.rate_max = pos.rate_max.min(cruise);
+                pos.accel_max = pos.accel_max.min(a);
+            }
         }
         let t = &mut self.navigator.targets;
         let force = match t.translation {

@@ -22,6 +22,12 @@ const CLAMP_TEXT_EVERY: f64 = 1.0;
 /// failed, m/s^2 (an attitude at the set's edge still moves).
 pub const ACCEL_FLOOR: f64 = 0.3;
 
+/// The distance a position reference stops within while rotors are
+/// failed, m: its speed is held to sqrt(limit x FAILED_STOP), from which
+/// the reference model stops at half its acceleration limit (1 m: about
+/// 1 m/s for the paper's vehicle).
+pub const FAILED_STOP: f64 = 1.0;
+
 /// How a target attitude without the margin is replaced (FD_ATT_MODE).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AttitudeChoice {

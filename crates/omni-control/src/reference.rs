@@ -58,9 +58,20 @@ impl PositionRef {
         s: &Shaping,
         dt: f64,
     ) {
-        let a = (target - self.position) * (s.omega * s.omega)
-            + (target_vel - self.velocity) * (2.0 * s.omega)
-            + target_acc;
+        // The PD law written as a velocity loop: a = 2w (v_d - v) + a_t with
+        // v_d = v_t + (w/2) e. The approach speed in v_d is capped at
+        // sqrt(a |e|), the speed that stops within the error at half of
+        // accel_max (the other half lets the velocity loop follow the
+        // curve; at the full limit it lags and overshoots by up to 0.46 m):
+        // a reference whose acceleration limit binds (a failed rotor's
+        // share) stops at its target instead of swinging past it. The cap
+        // binds only beyond |e| = 4 a / w^2, so a step the limit does not
+        // saturate (w^2 |e| <= accel_max from rest) is the plain PD.
+        let e = target - self.position;
+        let n = e.norm();
+        let approach = (0.5 * s.omega * n).min((s.accel_max * n).sqrt());
+        let v_d = target_vel + e * (approach / n.max(1e-12));
+        let a = (v_d - self.velocity) * (2.0 * s.omega) + target_acc;
         self.advance(a, s, dt);
     }
 
@@ -147,5 +158,60 @@ impl AttitudeRef {
         self.acceleration = (w - self.rates) / dt.max(1e-9);
         self.attitude *= UnitQuaternion::from_scaled_axis((self.rates + w) * (0.5 * dt));
         self.rates = w;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shaping(accel_max: f64) -> Shaping {
+        Shaping {
+            omega: 3.0,
+            rate_max: 3.0,
+            accel_max,
+        }
+    }
+
+    /// Flies a reference from rest at the origin to a target `d` m north;
+    /// returns the largest distance it went past the target, m.
+    fn overshoot(d: f64, s: &Shaping) -> f64 {
+        let (dt, target, z) = (1e-3, Vector3::new(d, 0.0, 0.0), Vector3::zeros());
+        let mut r = PositionRef::at(z);
+        let mut past: f64 = 0.0;
+        for _ in 0..30_000 {
+            r.to_position(&target, &z, &z, s, dt);
+            past = past.max(r.position.x - d);
+        }
+        assert!((r.position - target).norm() < 1e-6, "settles at the target");
+        past
+    }
+
+    #[test]
+    fn an_acceleration_limited_reference_stops_at_its_target() {
+        // The cap's case: a failed rotor's share, about 1 m/s^2; every
+        // distance from inside the linear region (4 a / w^2 = 0.44 m at 1
+        // m/s^2) to past the cruise speed's stopping distance (9 m).
+        for a in [0.5, 1.0, 2.0] {
+            for d in [0.2, 0.5, 1.0, 2.0, 4.0, 8.0, 20.0] {
+                let o = overshoot(d, &shaping(a));
+                assert!(o < 1e-3, "a {a} m/s^2, {d} m: {o:.4} m past the target");
+            }
+        }
+    }
+
+    #[test]
+    fn an_unsaturated_reference_is_the_plain_critically_damped_pd() {
+        // REF_ACC_MAX 6 at REF_POS_W 3: the cap binds beyond 4 a / w^2 =
+        // 2.7 m only.
+        let (s, dt) = (shaping(6.0), 1e-3);
+        let (target, z) = (Vector3::new(0.6, -0.3, 0.2), Vector3::zeros());
+        let (mut r, mut pd) = (PositionRef::at(z), PositionRef::at(z));
+        for _ in 0..5000 {
+            r.to_position(&target, &z, &z, &s, dt);
+            let a = (target - pd.position) * (s.omega * s.omega) - pd.velocity * (2.0 * s.omega);
+            pd.advance(a, &s, dt);
+            assert!((r.position - pd.position).norm() < 1e-12);
+        }
     }
 }

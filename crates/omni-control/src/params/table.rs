@@ -85,7 +85,7 @@ parameters! {
     FD_ATT_MODE: i32 = 0, [0, 1], "", "after a rotor failure, an attitude without the margin becomes: 0 the nearest with it, 1 the one of largest margin";
     FD_TORQUE_MAX: f64 = 4.0, [0.1, 1000.0], "N m", "largest torque the controller asks for while rotors are failed";
     FD_BAND_CLEAR: f64 = 1.0, [0.0, 10.0], "N", "after a rotor failure: least band clearance (thrust kept from every working rotor's band) of an attitude held (0: not judged)";
-    FD_ACC_SHARE: f64 = 0.0, [0.0, 1.0], "", "after a rotor failure: share of the held attitude's force margin a position reference accelerates with (0: no limit)";
+    FD_ACC_SHARE: f64 = 1.0, [0.0, 1.0], "", "after a rotor failure: share of the held attitude's force margin a position reference accelerates with (0: no limit)";
     COM_ACT_FAIL_ACT: i32 = 2, [0, 3], "", "after a double rotor failure, once turned: 0 none, 1 hold, 2 land, 3 return";
     MC_ORBIT_RAD_MAX: f64 = 1000.0, [1.0, 10000.0], "m", "largest orbit radius (DO_ORBIT's are clipped to it, as PX4)";
     MC_ORBIT_YAW_MOD: i32 = 0, [0, 4], "", "yaw of an orbit that gives none: 0 front to centre, 1 initial heading, 2 uncontrolled, 3 front tangent, 4 yaw stick (none here: kept)";
