@@ -11,7 +11,8 @@ use crate::commander::battery::Level;
 use crate::commander::{Commander, FailsafeAction, LandDetector};
 use crate::demand;
 use crate::estimator::{Estimate, Estimator};
-use crate::failover::{Degraded, Failover, ACTION_DELAY, FAILED_STOP};
+use crate::failover::TOUCHDOWN_LEVEL_ALT;
+use crate::failover::{Degraded, Failover, FailoverSettings, ACTION_DELAY, FAILED_STOP};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::geofence::Fence;
@@ -286,6 +287,18 @@ impl<const N: usize> FlightController<N> {
         open_loop
     }
 
+    /// The failover's settings now: FD_* as set, or the touchdown's while
+    /// landing within [`TOUCHDOWN_LEVEL_ALT`] of home (level before it).
+    fn failover_settings(&self, e: &Estimate) -> FailoverSettings {
+        let s = self.gains.failover;
+        let low = self.commander.home.z - e.position.z < TOUCHDOWN_LEVEL_ALT;
+        if self.land.state() == LandedState::Landing && low {
+            s.touchdown()
+        } else {
+            s
+        }
+    }
+
     /// Advances the reference models towards the targets and runs the pose
     /// PID: the body wrench that tracks them.
     fn track(&mut self, e: &Estimate) -> Wrench {
@@ -339,17 +352,17 @@ impl<const N: usize> FlightController<N> {
                 ForceDemand::Body(f)
             }
         };
+        let fs = self.failover_settings(e);
+        let t = &mut self.navigator.targets;
         match t.rotation {
             Rotation::Hold => t.rotation = Rotation::Attitude(self.att_ref.attitude),
             Rotation::Attitude(q) => {
-                let q = self.failover.clamp(&q, &g.failover, self.t, &mut self.log);
+                let q = self.failover.clamp(&q, &fs, self.t, &mut self.log);
                 self.att_ref.to_attitude(&q, &att, dt)
             }
             Rotation::Rates(w) => self.att_ref.to_rates(&w, &att, dt),
             Rotation::Turning { attitude, rates } => {
-                let q = self
-                    .failover
-                    .clamp(&attitude, &g.failover, self.t, &mut self.log);
+                let q = self.failover.clamp(&attitude, &fs, self.t, &mut self.log);
                 // A clamped attitude does not turn as asked: no feed-forward.
                 let ff = if q == attitude {
                     rates

@@ -62,6 +62,32 @@ pub struct FailoverSettings {
     pub action: FailsafeAction,
 }
 
+/// Height above home below which a landing with failed rotors levels as
+/// far as hover allows, m ([`FailoverSettings::touchdown`]).
+pub const TOUCHDOWN_LEVEL_ALT: f64 = 1.0;
+
+/// Hover margin of the attitude a landing touches down at, share of the
+/// weight: the least tilt from level that still hovers with a little to
+/// spare (the ground contact is the centre only).
+const TOUCHDOWN_MARGIN: f64 = 0.02;
+
+impl FailoverSettings {
+    /// The settings of the last [`TOUCHDOWN_LEVEL_ALT`] of a landing: the
+    /// nearest attitude to the level target that hovers with
+    /// [`TOUCHDOWN_MARGIN`] and keeps every working rotor off zero thrust
+    /// (a band clearance of 0 N where the set judges it): a tilt tips the
+    /// vehicle over its contact point, a small margin lasts the seconds left.
+    pub fn touchdown(self) -> FailoverSettings {
+        FailoverSettings {
+            margin: TOUCHDOWN_MARGIN,
+            target: TOUCHDOWN_MARGIN,
+            choice: AttitudeChoice::Nearest,
+            band_clear: 0.0,
+            ..self
+        }
+    }
+}
+
 /// What the failover asks of the controller after a change of failed set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Degraded {
@@ -89,6 +115,8 @@ pub struct Failover {
     /// The last target clamped, what it became, and that attitude's hover
     /// margin (share of the weight).
     last: Option<(UnitQuaternion<f64>, UnitQuaternion<f64>, f64)>,
+    /// The settings the last target was clamped with.
+    last_settings: Option<FailoverSettings>,
     /// When a clamp was last told, s.
     told: Option<f64>,
 }
@@ -220,10 +248,11 @@ impl Failover {
     ) -> UnitQuaternion<f64> {
         let Some(set) = &self.set else { return *q };
         if let Some((from, to, _)) = self.last {
-            if from == *q {
+            if from == *q && self.last_settings == Some(*s) {
                 return to;
             }
         }
+        self.last_settings = Some(*s);
         let up = q.inverse_transform_vector(&-Vector3::z());
         let (best, best_margin) = set.best();
         let clear = s.band_clear;
@@ -359,6 +388,40 @@ mod tests {
             f.failed(&v, &failed, &off, &mut log);
             assert_eq!(f.clamp(&level, &off, 0.0, &mut log), level, "rotor {rotor}");
         }
+    }
+
+    #[test]
+    fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
+        // Rotor 2 out: level hovers (margin 0.047) but holds a rotor at zero
+        // thrust, so the clearance of 1 N tilts it by a few degrees; the
+        // touchdown's settings (0 N) by less.
+        let v = Vehicle::paper_default();
+        let (mut f, mut log, s) = (Failover::default(), Log::default(), settings());
+        let s = FailoverSettings {
+            band_clear: 1.0,
+            ..s
+        };
+        let failed: [bool; 8] = std::array::from_fn(|i| i == 1);
+        f.failed(&v, &failed, &s, &mut log);
+        let level = UnitQuaternion::identity();
+        let held = f.clamp(&level, &s, 0.0, &mut log);
+        let down = f.clamp(&level, &s.touchdown(), 0.0, &mut log);
+        let (tilt, tilt_down) = (held.angle_to(&level), down.angle_to(&level));
+        assert!(tilt > 0.02 && tilt_down < 0.5 * tilt, "{tilt} {tilt_down}");
+        // A target level cannot hover at: the nearest with the touchdown's margin.
+        let set = FeasibleSet::new(&v, &failed).unwrap();
+        let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
+        let outside: Vec<_> = (0..12)
+            .map(|k| UnitQuaternion::from_euler_angles(f64::from(k) * 0.26, 0.5, 0.0))
+            .filter(|q| set.margin(&up(q)) < 0.02)
+            .collect();
+        assert!(!outside.is_empty());
+        for q in outside {
+            let to = f.clamp(&q, &s.touchdown(), 0.0, &mut log);
+            assert!(set.margin(&up(&to)) >= 0.02 - 1e-9, "{q:?}");
+        }
+        // The cache follows the settings: back to the tilt.
+        assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
     }
 
     #[test]

@@ -178,7 +178,7 @@ fn a_hexarotor_that_loses_a_rotor_is_underactuated_and_lands() {
 fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     use firmware_sim::failure_sweep::{fly_to_landing, hover_possible};
     let v = Vehicle::paper_default();
-    let (mut cases, mut bad) = (0, Vec::<String>::new());
+    let (mut cases, mut bad, mut level) = (0, Vec::<String>::new(), 0);
     for i in 0..8 {
         for k in i + 1..8 {
             let failed: [bool; 8] = std::array::from_fn(|r| r == i || r == k);
@@ -209,6 +209,8 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
                     .any(|s| s.contains("failsafe (rotor failure)"));
                 if !(j.landed && j.offset < 1.0 && j.touchdown_speed < 1.0 && told) {
                     bad.push(what);
+                } else if j.touchdown_tilt < 10.0 {
+                    level += 1;
                 }
             }
         }
@@ -219,4 +221,11 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     // and the pairs that leave only a sliver of attitudes crash).
     let good = cases - bad.len();
     assert!(good >= 19, "{good} of {cases} good; the rest: {bad:#?}");
+    // Levelled before touchdown (the last metre: FailoverSettings::
+    // touchdown): 18 of those 19 touch down within 10 degrees of level
+    // (5 before; median tilt of all 48: 12 degrees, 59 before).
+    assert!(
+        level >= 17,
+        "{level} of {good} good landings within 10 degrees of level"
+    );
 }
