@@ -1,4 +1,5 @@
-//! One failure case traced every 0.1 s: roll, pitch, rotor (1-based), [ideal].
+//! One failure case traced every 0.1 s: roll, pitch, rotor (1-based; two
+//! as "1,3" for a double failure, traced to 30 s), [ideal].
 //!   cargo run --release -p firmware-sim --example failure_trace 45 0 6
 
 use firmware_sim::sweep::take_off;
@@ -10,7 +11,13 @@ use omni_model::Vehicle;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let num = |i: usize| a.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
-    let (roll, pitch, rotor) = (num(1), num(2), num(3) as usize);
+    let (roll, pitch) = (num(1), num(2));
+    let rotors: Vec<usize> = a.get(3).map_or(vec![], |s| {
+        s.split(',')
+            .filter_map(|r| r.parse::<usize>().ok())
+            .collect()
+    });
+    let end = if rotors.len() > 1 { 30_000 } else { 17_000 };
     let mut v = Vehicle::paper_default();
     if a.iter().any(|s| s == "ideal") {
         let mut spec = v.spec().clone();
@@ -20,9 +27,11 @@ fn main() {
     }
     let q = UnitQuaternion::from_euler_angles(roll.to_radians(), pitch.to_radians(), 0.0);
     let (mut tick, target, sp) = take_off(&v, &q, false, Params::default());
-    for k in 0..17_000 {
+    for k in 0..end {
         if k == 10_000 {
-            tick.set_rotor_failed(rotor - 1, true);
+            for r in rotors.iter().filter(|r| (1..=8).contains(*r)) {
+                tick.set_rotor_failed(r - 1, true);
+            }
         }
         tick.controller_mut().command(Command::Offboard(sp));
         let out = *tick.step(None);
