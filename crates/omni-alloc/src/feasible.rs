@@ -172,6 +172,22 @@ impl FeasibleSet {
             })
     }
 
+    /// The direction (body FRD, unit) along which the working rotors give
+    /// the largest pure force, and that force beyond the weight (share of
+    /// the weight; negative: no hover anywhere). Every force along it up to
+    /// that length is available (the set is convex and holds zero).
+    pub fn most_lift(&self) -> (Vector3<f64>, f64) {
+        self.candidates
+            .iter()
+            .fold((Vector3::z(), f64::NEG_INFINITY), |b, c| {
+                if c.1 > b.1 {
+                    (c.0, c.1)
+                } else {
+                    b
+                }
+            })
+    }
+
     /// The up direction nearest to `up` (body FRD) with at least `margin`:
     /// `up` itself when it has it; else the nearest candidate that has it,
     /// moved along the great circle towards `up` to where the margin is
@@ -327,6 +343,33 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn two_adjacent_rotors_out_hover_only_in_a_sliver_that_most_lift_finds() {
+        // Rotors 1 and 2: hover at a few candidates, none with a ball margin
+        // (the sliver is narrower than the spacing): `best` is no hover.
+        let v = Vehicle::paper_default();
+        let failed: [bool; 8] = std::array::from_fn(|i| i < 2);
+        let set = FeasibleSet::new(&v, &failed).unwrap();
+        let (best, m) = set.best();
+        let (up, lift) = set.most_lift();
+        assert!(
+            m < 0.0 && set.hover_share() > 0.0,
+            "{m} {}",
+            set.hover_share()
+        );
+        assert!(lift >= 0.0, "{lift}");
+        // Against the LP: the most lift is the LP's there, more than at the
+        // best margin's direction, and no candidate has more.
+        let w = v.mass() * GRAVITY;
+        let (lo, hi) = v.thrust_limits();
+        let mut lp = PureWrenchLp::new(v.effectiveness(), &lo, &hi, &failed, Pure::Force).unwrap();
+        let mut at = |d: &Vector3<f64>| lp.max_along(d).unwrap() / w - 1.0;
+        assert!((at(&up) - lift).abs() < 1e-6 && at(&best) < lift, "{lift}");
+        for d in sphere(CANDIDATES) {
+            assert!(at(&d) <= lift + 1e-9);
         }
     }
 

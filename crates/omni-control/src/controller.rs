@@ -20,9 +20,14 @@ use crate::mission::MissionPlan;
 use crate::navigator::{Done, NavContext, Navigator, Orbit};
 use crate::params::{self, Params};
 use crate::pose::{ForceDemand, PoseController};
-use crate::reference::{AttitudeRef, PositionRef};
+use crate::reference::{AttitudeRef, PositionRef, Shaping};
 use crate::setpoint::{Rotation, Translation};
 use crate::topics::{LandedState, Log, MissionProgress, Mode, Output};
+
+/// How much slower the position loop's poles are while the thrust is
+/// vectored (`Failover::thrust_axis`): it then steers through the
+/// attitude, whose reference turns at REF_ATT_W.
+const VECTORED_SLOWER: f64 = 3.0;
 
 /// What the navigator reads, borrowed field by field (so that the
 /// navigator, the land detector and the log stay free to change).
@@ -352,15 +357,45 @@ impl<const N: usize> FlightController<N> {
                 ForceDemand::Body(f)
             }
         };
+        let mut gains = self.gains.pose;
+        if let Some(q) = self.thrust_vectored() {
+            self.att_ref.to_attitude(&q, &att, dt);
+            // The force's direction is now the attitude's: the position
+            // loop slower than the attitude's (its poles at a third).
+            gains.pos_kp /= VECTORED_SLOWER * VECTORED_SLOWER;
+            gains.pos_kd /= VECTORED_SLOWER;
+            gains.pos_ki = 0.0;
+        } else {
+            self.track_rotation(&att, dt, e);
+        }
+        let v = &self.vehicle;
+        let (m, j, sat) = (v.mass(), v.inertia(), self.last.saturated);
+        self.pose
+            .wrench(e, &force, &self.att_ref, &gains, m, j, GRAVITY, dt, sat)
+    }
+
+    /// The attitude that turns the failover's thrust axis onto the force
+    /// the position loop last asked for (the least turn from the attitude
+    /// reference), when no attitude has a margin; None otherwise.
+    fn thrust_vectored(&self) -> Option<UnitQuaternion<f64>> {
+        let axis = self.failover.thrust_axis()?;
+        let f = self.pose.world_force?.try_normalize(1e-9)?;
+        let now = self.att_ref.attitude;
+        Some(omni_alloc::feasible::turn_between(&(now * axis), &f) * now)
+    }
+
+    /// Advances the attitude reference towards the rotation target, clamped
+    /// into the failover's set.
+    fn track_rotation(&mut self, att: &Shaping, dt: f64, e: &Estimate) {
         let fs = self.failover_settings(e);
         let t = &mut self.navigator.targets;
         match t.rotation {
             Rotation::Hold => t.rotation = Rotation::Attitude(self.att_ref.attitude),
             Rotation::Attitude(q) => {
                 let q = self.failover.clamp(&q, &fs, self.t, &mut self.log);
-                self.att_ref.to_attitude(&q, &att, dt)
+                self.att_ref.to_attitude(&q, att, dt)
             }
-            Rotation::Rates(w) => self.att_ref.to_rates(&w, &att, dt),
+            Rotation::Rates(w) => self.att_ref.to_rates(&w, att, dt),
             Rotation::Turning { attitude, rates } => {
                 let q = self.failover.clamp(&attitude, &fs, self.t, &mut self.log);
                 // A clamped attitude does not turn as asked: no feed-forward.
@@ -369,13 +404,9 @@ impl<const N: usize> FlightController<N> {
                 } else {
                     Vector3::zeros()
                 };
-                self.att_ref.to_turning(&q, &ff, &att, dt)
+                self.att_ref.to_turning(&q, &ff, att, dt)
             }
         }
-        let v = &self.vehicle;
-        let (m, j, sat) = (v.mass(), v.inertia(), self.last.saturated);
-        self.pose
-            .wrench(e, &force, &self.att_ref, &g.pose, m, j, GRAVITY, dt, sat)
     }
 
     fn allocate(&mut self, demand: Wrench) -> &Output<N> {

@@ -230,6 +230,16 @@ impl Failover {
         }
     }
 
+    /// Where no attitude hovers with a margin (a double failure leaving a
+    /// sliver, or none): the body direction (FRD, unit) of the working
+    /// rotors' largest pure force, to be turned onto the force the position
+    /// loop asks for, as a conventional multirotor turns its thrust axis.
+    /// None while some attitude has a margin (the clamp holds one).
+    pub fn thrust_axis(&self) -> Option<Vector3<f64>> {
+        let set = self.set.as_ref()?;
+        (set.best().1 < 0.0).then(|| set.most_lift().0)
+    }
+
     /// Whether an attitude set is in force (some rotor failed, full rank).
     pub fn active(&self) -> bool {
         self.set.is_some()

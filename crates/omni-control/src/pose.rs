@@ -48,6 +48,9 @@ pub enum ForceDemand {
 pub struct PoseController {
     pos_int: Vector3<f64>,
     att_int: Vector3<f64>,
+    /// The force the position loop last asked for, world NED, N (None
+    /// before it ran, or when the force was given in body axes).
+    pub world_force: Option<Vector3<f64>>,
 }
 
 impl PoseController {
@@ -91,9 +94,13 @@ impl PoseController {
                 // saturates the allocation (and chooses the band's sides).
                 let a = clamp_norm(a, g.pos_acc_max);
                 let f_world = (a - Vector3::new(0.0, 0.0, gravity)) * mass;
+                self.world_force = Some(f_world);
                 q.inverse_transform_vector(&f_world)
             }
-            ForceDemand::Body(f) => *f,
+            ForceDemand::Body(f) => {
+                self.world_force = None;
+                *f
+            }
         };
         // Attitude error and reference rates, both in the current body frame.
         let to_ref = q.inverse() * att.attitude;

@@ -179,6 +179,7 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     use firmware_sim::failure_sweep::{fly_to_landing, hover_possible};
     let v = Vehicle::paper_default();
     let (mut cases, mut bad, mut level) = (0, Vec::<String>::new(), 0);
+    let mut lost = Vec::<String>::new();
     for i in 0..8 {
         for k in i + 1..8 {
             let failed: [bool; 8] = std::array::from_fn(|r| r == i || r == k);
@@ -207,6 +208,9 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
                     .said
                     .iter()
                     .any(|s| s.contains("failsafe (rotor failure)"));
+                if told && !(j.landed && j.offset < 20.0) {
+                    lost.push(what.clone());
+                }
                 if !(j.landed && j.offset < 1.0 && j.touchdown_speed < 1.0 && told) {
                     bad.push(what);
                 } else if j.touchdown_tilt < 10.0 {
@@ -216,6 +220,11 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
         }
     }
     assert!(cases >= 2, "{cases} cases");
+    // Never lost: every failure found comes down within 20 m (measured at
+    // most 14.2 m). Before the thrust was vectored where no attitude has a
+    // margin (`Failover::thrust_axis`), rotors 6+8 level flew 133 m up
+    // and 340 m away in 17 s, and 5+6 level landed 34.6 m off.
+    assert!(lost.is_empty(), "{lost:#?}");
     // Not yet what the issue asks (every one): a floor, measured 19 of 48
     // landed within 1 m below 1 m/s (most level cases; the roll-90 holds
     // and the pairs that leave only a sliver of attitudes crash).
