@@ -75,6 +75,8 @@ pub struct FlightController<const N: usize = 8> {
     pub(crate) pos_ref: PositionRef,
     pub(crate) att_ref: AttitudeRef,
     pose: PoseController,
+    /// Whether a landing is in its last metre ([`TOUCHDOWN_LEVEL_ALT`]).
+    touchdown: bool,
     pub(crate) alloc: Allocator<N>,
     pub(crate) hover: Hover<N>,
     last: Output<N>,
@@ -116,6 +118,7 @@ impl<const N: usize> FlightController<N> {
             pos_ref: PositionRef::at(Vector3::zeros()),
             att_ref: AttitudeRef::at(UnitQuaternion::identity()),
             pose: PoseController::default(),
+            touchdown: false,
             alloc,
             hover: hover_check,
             last: Output::idle(),
@@ -171,7 +174,10 @@ impl<const N: usize> FlightController<N> {
         }
         let e = *self.estimate();
         let demand = match open_loop {
-            Some(w) => w,
+            Some(w) => {
+                self.pose.world_force = None; // not this tick's: not steered by
+                w
+            }
             None => self.track(&e),
         };
         let max_torque = self
@@ -292,12 +298,17 @@ impl<const N: usize> FlightController<N> {
         open_loop
     }
 
-    /// The failover's settings now: FD_* as set, or the touchdown's while
-    /// landing within [`TOUCHDOWN_LEVEL_ALT`] of home (level before it).
-    fn failover_settings(&self, e: &Estimate) -> FailoverSettings {
-        let s = self.gains.failover;
+    /// The failover's settings now: FD_* as set, or the touchdown's from
+    /// when a landing (AUTO.LAND, a return's or a mission's) comes within
+    /// [`TOUCHDOWN_LEVEL_ALT`] of home to its end (latched: the estimate's
+    /// noise about that height does not switch the attitude back and forth).
+    fn failover_settings(&mut self, e: &Estimate) -> FailoverSettings {
+        let landing = self.land.state() == LandedState::Landing
+            && matches!(self.commander.mode, Mode::Land | Mode::Rtl | Mode::Mission);
         let low = self.commander.home.z - e.position.z < TOUCHDOWN_LEVEL_ALT;
-        if self.land.state() == LandedState::Landing && low {
+        self.touchdown = landing && (self.touchdown || low);
+        let s = self.gains.failover;
+        if self.touchdown {
             s.touchdown()
         } else {
             s
@@ -358,7 +369,8 @@ impl<const N: usize> FlightController<N> {
             }
         };
         let mut gains = self.gains.pose;
-        if let Some(q) = self.thrust_vectored() {
+        let tracked = matches!(force, ForceDemand::Track(_));
+        if let Some(q) = self.thrust_vectored().filter(|_| tracked) {
             self.att_ref.to_attitude(&q, &att, dt);
             // The force's direction is now the attitude's: the position
             // loop slower than the attitude's (its poles at a third).
@@ -375,8 +387,9 @@ impl<const N: usize> FlightController<N> {
     }
 
     /// The attitude that turns the failover's thrust axis onto the force
-    /// the position loop last asked for (the least turn from the attitude
-    /// reference), when no attitude has a margin; None otherwise.
+    /// the position loop asked for last tick (the least turn from the
+    /// attitude reference), when no attitude has a margin; None otherwise,
+    /// or when the loop did not run last tick (open loop, body force).
     fn thrust_vectored(&self) -> Option<UnitQuaternion<f64>> {
         let axis = self.failover.thrust_axis()?;
         let f = self.pose.world_force?.try_normalize(1e-9)?;

@@ -119,6 +119,9 @@ pub struct Failover {
     last_settings: Option<FailoverSettings>,
     /// When a clamp was last told, s.
     told: Option<f64>,
+    /// The set's strongest force axis (body FRD, unit) and its lift beyond
+    /// the weight (share of the weight), when no attitude has a margin.
+    axis: Option<(Vector3<f64>, f64)>,
 }
 
 impl Failover {
@@ -134,6 +137,7 @@ impl Failover {
         self.last = None;
         self.told = None;
         self.full = None;
+        self.axis = None;
         let count = failed.iter().filter(|f| **f).count();
         if count == 0 {
             self.set = None;
@@ -181,6 +185,7 @@ impl Failover {
             format!("best: margin {best_margin:.2} at {}", up_text(&best)),
         );
         self.set = Some(set);
+        self.refresh_axis();
         if count >= 2 || best_margin < 0.0 {
             // No attitude hovers: the best one, and down as slowly as it can.
             let action = if best_margin < 0.0 {
@@ -227,6 +232,7 @@ impl Failover {
         if let Some(full) = &self.full {
             self.set = Some(self.capped(full));
             self.last = None;
+            self.refresh_axis();
         }
     }
 
@@ -236,8 +242,16 @@ impl Failover {
     /// loop asks for, as a conventional multirotor turns its thrust axis.
     /// None while some attitude has a margin (the clamp holds one).
     pub fn thrust_axis(&self) -> Option<Vector3<f64>> {
-        let set = self.set.as_ref()?;
-        (set.best().1 < 0.0).then(|| set.most_lift().0)
+        self.axis.map(|(d, _)| d)
+    }
+
+    /// [`Failover::thrust_axis`] found again for the present set.
+    fn refresh_axis(&mut self) {
+        self.axis = self
+            .set
+            .as_ref()
+            .filter(|set| set.best().1 < 0.0)
+            .map(FeasibleSet::most_lift);
     }
 
     /// Whether an attitude set is in force (some rotor failed, full rank).
@@ -302,13 +316,17 @@ impl Failover {
 
     /// The largest acceleration a position reference may ask while rotors
     /// are failed, m/s^2: the share FD_ACC_SHARE of what the held
-    /// attitude's margin leaves in every direction (margin times g), at
+    /// attitude's margin leaves in every direction (margin times g; with
+    /// the thrust vectored, the strongest axis's lift beyond the weight), at
     /// least [`ACCEL_FLOOR`] (the rest holds the attitude and meets
     /// disturbances); None with every rotor working, before an attitude is
     /// held, or with the share 0.
     pub fn accel_limit(&self, s: &FailoverSettings) -> Option<f64> {
         self.set.as_ref()?;
-        let (_, _, margin) = self.last?;
+        let margin = match self.axis {
+            Some((_, lift)) => lift,
+            None => self.last?.2,
+        };
         (s.accel_share > 0.0)
             .then(|| (margin * omni_model::GRAVITY * s.accel_share).max(ACCEL_FLOOR))
     }
@@ -361,6 +379,15 @@ mod tests {
             };
             assert_eq!(f.accel_limit(&off), None, "FD_ACC_SHARE 0: no limit");
         }
+        assert_eq!(f.thrust_axis(), None, "one rotor out: an attitude is held");
+        // Rotors 1 and 2: no attitude has a margin, the thrust is vectored
+        // and the limit is the strongest axis's lift, with no clamp needed.
+        let failed: [bool; 8] = std::array::from_fn(|i| i < 2);
+        f.failed(&v, &failed, &s, &mut log);
+        let (axis, lift) = FeasibleSet::new(&v, &failed).unwrap().most_lift();
+        assert_eq!(f.thrust_axis(), Some(axis));
+        let want = (lift * omni_model::GRAVITY * 0.5).max(ACCEL_FLOOR);
+        assert_eq!(f.accel_limit(&s), Some(want));
     }
 
     #[test]
@@ -402,12 +429,13 @@ mod tests {
 
     #[test]
     fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
-        // Rotor 2 out: level hovers (margin 0.047) but holds a rotor at zero
-        // thrust, so the clearance of 1 N tilts it by a few degrees; the
-        // touchdown's settings (0 N) by less.
+        // Rotor 2 out: level hovers (margin 0.047, above FD_ATT_MARGIN 0.04)
+        // but holds a rotor at zero thrust, so the clearance of 1 N tilts it
+        // by a few degrees; the touchdown's settings (0 N) by less.
         let v = Vehicle::paper_default();
         let (mut f, mut log, s) = (Failover::default(), Log::default(), settings());
         let s = FailoverSettings {
+            margin: 0.04,
             band_clear: 1.0,
             ..s
         };
@@ -430,8 +458,10 @@ mod tests {
             let to = f.clamp(&q, &s.touchdown(), 0.0, &mut log);
             assert!(set.margin(&up(&to)) >= 0.02 - 1e-9, "{q:?}");
         }
-        // The cache follows the settings: back to the tilt.
+        // The cache follows the settings: level under both, in turn.
+        assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
         assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
+        assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
     }
 
     #[test]

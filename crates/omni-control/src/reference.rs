@@ -64,9 +64,9 @@ impl PositionRef {
         // accel_max (the other half lets the velocity loop follow the
         // curve; at the full limit it lags and overshoots by up to 0.46 m):
         // a reference whose acceleration limit binds (a failed rotor's
-        // share) stops at its target instead of swinging past it. The cap
-        // binds only beyond |e| = 4 a / w^2, so a step the limit does not
-        // saturate (w^2 |e| <= accel_max from rest) is the plain PD.
+        // share, a fast cruise) stops at its target instead of swinging
+        // past it. The cap binds only beyond |e| = 4 a / w^2 (2.7 m at the
+        // defaults); within that the law is the plain PD.
         let e = target - self.position;
         let n = e.norm();
         let approach = (0.5 * s.omega * n).min((s.accel_max * n).sqrt());
@@ -201,9 +201,22 @@ mod tests {
     }
 
     #[test]
-    fn an_unsaturated_reference_is_the_plain_critically_damped_pd() {
+    fn a_fast_cruise_stops_at_its_target_where_the_plain_pd_overshot() {
+        // The defaults (REF_POS_W 3, REF_ACC_MAX 6) at a 10 m/s cruise
+        // (DO_CHANGE_SPEED allows 20): the plain PD went 2.06 m past a
+        // 20 m step (a model of it in Python, 2026-12-21).
+        let s = Shaping {
+            rate_max: 10.0,
+            ..shaping(6.0)
+        };
+        let o = overshoot(20.0, &s);
+        assert!(o < 1e-3, "{o:.4} m past the target");
+    }
+
+    #[test]
+    fn a_reference_within_4a_over_w2_of_its_target_is_the_plain_pd() {
         // REF_ACC_MAX 6 at REF_POS_W 3: the cap binds beyond 4 a / w^2 =
-        // 2.7 m only.
+        // 2.7 m only; within it the two laws are one.
         let (s, dt) = (shaping(6.0), 1e-3);
         let (target, z) = (Vector3::new(0.6, -0.3, 0.2), Vector3::zeros());
         let (mut r, mut pd) = (PositionRef::at(z), PositionRef::at(z));

@@ -179,7 +179,7 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     use firmware_sim::failure_sweep::{fly_to_landing, hover_possible};
     let v = Vehicle::paper_default();
     let (mut cases, mut bad, mut level) = (0, Vec::<String>::new(), 0);
-    let mut lost = Vec::<String>::new();
+    let (mut lost, mut untold) = (Vec::<String>::new(), Vec::<String>::new());
     for i in 0..8 {
         for k in i + 1..8 {
             let failed: [bool; 8] = std::array::from_fn(|r| r == i || r == k);
@@ -210,6 +210,8 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
                     .any(|s| s.contains("failsafe (rotor failure)"));
                 if told && !(j.landed && j.offset < 20.0) {
                     lost.push(what.clone());
+                } else if !told {
+                    untold.push(what.clone());
                 }
                 if !(j.landed && j.offset < 1.0 && j.touchdown_speed < 1.0 && told) {
                     bad.push(what);
@@ -225,6 +227,9 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     // margin (`Failover::thrust_axis`), rotors 6+8 level flew 133 m up
     // and 340 m away in 17 s, and 5+6 level landed 34.6 m off.
     assert!(lost.is_empty(), "{lost:#?}");
+    // Not found, so not lost either: rotors 4+5 at roll 90 run near zero
+    // speed there, and stopping them changes nothing (the hold goes on).
+    assert!(untold.len() <= 1, "{untold:#?}");
     // Not yet what the issue asks (every one): a floor, measured 19 of 48
     // landed within 1 m below 1 m/s (most level cases; the roll-90 holds
     // and the pairs that leave only a sliver of attitudes crash).
