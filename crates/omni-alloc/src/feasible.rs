@@ -161,15 +161,7 @@ impl FeasibleSet {
 
     /// The up direction of largest margin (body FRD, unit) and that margin.
     pub fn best(&self) -> (Vector3<f64>, f64) {
-        self.candidates
-            .iter()
-            .fold((Vector3::z(), f64::NEG_INFINITY), |b, c| {
-                if c.2 > b.1 {
-                    (c.0, c.2)
-                } else {
-                    b
-                }
-            })
+        self.largest(|c| c.2)
     }
 
     /// The direction (body FRD, unit) along which the working rotors give
@@ -177,11 +169,16 @@ impl FeasibleSet {
     /// the weight; negative: no hover anywhere). Every force along it up to
     /// that length is available (the set is convex and holds zero).
     pub fn most_lift(&self) -> (Vector3<f64>, f64) {
+        self.largest(|c| c.1)
+    }
+
+    /// The candidate of largest `key` (its direction) and that key.
+    fn largest(&self, key: impl Fn(&(Vector3<f64>, f64, f64)) -> f64) -> (Vector3<f64>, f64) {
         self.candidates
             .iter()
             .fold((Vector3::z(), f64::NEG_INFINITY), |b, c| {
-                if c.1 > b.1 {
-                    (c.0, c.1)
+                if key(c) > b.1 {
+                    (c.0, key(c))
                 } else {
                     b
                 }
