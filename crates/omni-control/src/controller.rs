@@ -331,18 +331,7 @@ impl<const N: usize> FlightController<N> {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }
-        if let Some(a) = self.failover.accel_limit(&g.failover) {
-            // Failed rotors: ask no more than the held attitude can give, at
-            // a speed it stops from within FAILED_STOP at that share; a
-            // faster reference (the failure's) first slows at the full limit.
-            let (cruise, speed) = ((a * FAILED_STOP).sqrt(), self.pos_ref.velocity.norm());
-            if speed > cruise {
-                pos.rate_max = pos.rate_max.min((speed - pos.accel_max * dt).max(cruise));
-            } else {
-                pos.rate_max = pos.rate_max.min(cruise);
-                pos.accel_max = pos.accel_max.min(a);
-            }
-        }
+        self.limit_failed(&mut pos);
         let t = &mut self.navigator.targets;
         let force = match t.translation {
             Translation::Hold => {
@@ -383,6 +372,25 @@ impl<const N: usize> FlightController<N> {
         let (m, j, sat) = (v.mass(), v.inertia(), self.last.saturated);
         self.pose
             .wrench(e, &force, &self.att_ref, &gains, m, j, GRAVITY, dt, sat)
+    }
+
+    /// Failed rotors: the position reference asks no more than the held
+    /// attitude can give, at a speed it stops from within FAILED_STOP at
+    /// that share; a faster reference (the failure's) first slows at the
+    /// mode's own limit.
+    fn limit_failed(&self, pos: &mut Shaping) {
+        let Some(a) = self.failover.accel_limit(&self.gains.failover) else {
+            return;
+        };
+        let (cruise, speed) = ((a * FAILED_STOP).sqrt(), self.pos_ref.velocity.norm());
+        if speed > cruise {
+            pos.rate_max = pos
+                .rate_max
+                .min((speed - pos.accel_max * self.dt).max(cruise));
+        } else {
+            pos.rate_max = pos.rate_max.min(cruise);
+            pos.accel_max = pos.accel_max.min(a);
+        }
     }
 
     /// The attitude that turns the failover's thrust axis onto the force
