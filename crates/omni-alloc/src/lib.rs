@@ -535,8 +535,8 @@ impl<const N: usize> Allocator<N> {
         }
         if self.band.active() {
             self.choose_sides(demand)?;
+            self.band.tick();
         }
-        self.band.tick();
         // Least squares about a reference: with the band, the last thrusts
         // drawn towards the band's target (the null space then moves slowly
         // and a change of demand moves every rotor by the least); without,
@@ -548,8 +548,13 @@ impl<const N: usize> Allocator<N> {
             let v = self.pinv_scaled * (rest - self.y * r);
             v.component_mul(&self.scale) + r + self.held_thrust
         } else {
+            // Without the band the reference is zero: the least thrust.
             self.secondary = (r, RotorVector::<N>::repeat(1.0));
-            self.pinv * rest + self.held_thrust + r - self.pinv * (self.y * r)
+            if held {
+                self.pinv * rest + self.held_thrust
+            } else {
+                self.pinv * rest
+            }
         };
         let (lo, hi) = self.sides_box;
         self.last_box = (lo, hi);
@@ -643,8 +648,10 @@ impl<const N: usize> Allocator<N> {
             .zip_zip_map(min, max, |s, l, h| s.clamp(l, h));
         // A held rotor gives no thrust, but its drive is told the side it
         // is reversing to, so that the reversal goes on.
-        for i in (0..N).filter(|&i| self.held[i] && !self.failed[i]) {
-            speed[i] = self.band.edge_speed(i, &self.speeds);
+        if self.held.contains(&true) {
+            for i in (0..N).filter(|&i| self.held[i] && !self.failed[i]) {
+                speed[i] = self.band.edge_speed(i, &self.speeds);
+            }
         }
         Allocation {
             method: self.method,

@@ -310,12 +310,8 @@ impl<const N: usize> SpeedInverse<N> {
         let mut q = [0.0; N];
         for i in 0..N {
             let t = thrust[i];
-            let mag = if t >= 0.0 {
-                t
-            } else {
-                -t * self.inv_reverse[i]
-            };
-            q[i] = mag * self.inv_k[i];
+            let k = if t >= 0.0 { 1.0 } else { self.inv_reverse[i] };
+            q[i] = t.abs() * k * self.inv_k[i];
         }
         // The speed if C_T were a; below the range C_T = ct0, above it ct1,
         // each a fixed factor away.
@@ -334,12 +330,20 @@ impl<const N: usize> SpeedInverse<N> {
             n[i] = root[i] * (1.0 - x * (0.5 - x * (0.625 - x)));
         }
         if STEPS == 0 {
+            // The step's numerator and denominator first, then the
+            // division alone: a plain loop that packs two rotors a divide.
+            let mut num = [0.0; N];
+            let mut den = [0.0; N];
             for i in 0..N {
                 let (a, b, m) = (self.a[i], self.b[i], n[i]);
                 let f = (a + b * m) * m * m - q[i];
                 let d1 = m * (2.0 * a + 3.0 * b * m);
                 let d2 = 2.0 * a + 6.0 * b * m;
-                n[i] = m - 2.0 * f * d1 / (2.0 * d1 * d1 - f * d2);
+                num[i] = 2.0 * f * d1;
+                den[i] = 2.0 * d1 * d1 - f * d2;
+            }
+            for i in 0..N {
+                n[i] -= num[i] / den[i];
             }
         }
         for _ in 0..STEPS {
@@ -353,13 +357,13 @@ impl<const N: usize> SpeedInverse<N> {
         for i in 0..N {
             let low = root[i] * self.scale0[i];
             let high = root[i] * self.scale1[i];
-            let v = if q[i] <= self.q0[i] {
-                low
-            } else if q[i] >= self.q1[i] {
-                high
-            } else {
-                n[i]
-            };
+            // Selected bitwise, not by branches: with branches the
+            // compiler sinks the whole inverse into them, rotor by rotor.
+            let v = select(
+                q[i] <= self.q0[i],
+                low,
+                select(q[i] >= self.q1[i], high, n[i]),
+            );
             out[i] = 2.0 * std::f64::consts::PI * v.copysign(thrust[i]);
         }
         out
@@ -369,6 +373,13 @@ impl<const N: usize> SpeedInverse<N> {
     pub fn max_speeds(&self) -> &[f64; N] {
         &self.max
     }
+}
+
+/// `a` where `c`, else `b`, by bit masks (no branch to sink code into).
+#[inline(always)]
+fn select(c: bool, a: f64, b: f64) -> f64 {
+    let mask = 0u64.wrapping_sub(u64::from(c));
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
 /// Linear interpolation of `v` between x0 and x1, held constant outside.

@@ -355,6 +355,7 @@ impl<const N: usize> Vehicle<N> {
     }
 
     /// Signed rotor speeds (rad/s) that give the thrusts (N), unclipped.
+    #[inline]
     pub fn speeds_for_thrusts(&self, thrusts: &RotorVector<N>) -> RotorVector<N> {
         RotorVector::<N>::from(self.inverse.speeds(&(*thrusts).into()))
     }
