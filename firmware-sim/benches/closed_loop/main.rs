@@ -3,7 +3,8 @@
 //! in the air at rest: 10 s hovering 0.25 m above the start (the
 //! allocator's fast path almost every tick); 2 s saturated (a body-frame
 //! 40 N push while yawing at 2.5 rad/s: more than the rotors have, a solve
-//! every tick); 10 s of aggressive flight (2 m moves with 90-degree turns
+//! every tick; the vehicle falls to the ground within a second); the same
+//! in the air (the weight carried too); 10 s of aggressive flight (2 m moves with 90-degree turns
 //! every 2 s: saturated while turning, the band's sides changing). The same
 //! hover of the tilted hexarotor (6 rotors) and the dodecarotor (12) gives
 //! the cost of the rotor count, and the bare floor loop of each vehicle
@@ -43,6 +44,14 @@ fn bench(c: &mut Criterion) {
         "",
         "duration = 2.0\nsetpoint = { force = [40.0, 0.0, 0.0], rates = [0.0, 0.0, 2.5] }",
     );
+    // The same push with the weight carried (28.5 N up, body FRD): it flies
+    // a sinking circle at 14 m/s^2 and stays in the air for the 2 s (the
+    // case above falls: its force setpoint is the whole body force, so the
+    // vehicle lies on the ground within a second, its solves unchanging).
+    let saturated_air = scenario::<8>(
+        "",
+        "duration = 2.0\nsetpoint = { force = [40.0, 0.0, -28.5], rates = [0.0, 0.0, 2.5] }",
+    );
     let aggressive = scenario::<8>(
         "",
         &[
@@ -72,6 +81,9 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("saturated_2s", |b| {
         b.iter(|| scenario::fly(&saturated, None, &mut Headless::default()))
+    });
+    g.bench_function("saturated_2s_in_air", |b| {
+        b.iter(|| scenario::fly(&saturated_air, None, &mut Headless::default()))
     });
     g.bench_function("aggressive_10s", |b| {
         b.iter(|| scenario::fly(&aggressive, None, &mut Headless::default()))
