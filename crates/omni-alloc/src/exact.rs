@@ -13,7 +13,7 @@
 //! conditions of both stages, so that an active set can be corrected until
 //! the answer is exact to rounding.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Cholesky, Const, SMatrix, SVector};
 use omni_model::{Effectiveness, RotorVector, Wrench};
 
 /// Where each rotor's thrust stands relative to its bounds.
@@ -70,7 +70,7 @@ impl<const N: usize> Problem<'_, N> {
 
     /// The exact optimum for a given active set (`Free` entries are solved).
     pub fn polish(&self, sets: &[Bound; N]) -> RotorVector<N> {
-        self.polish_with_lambda(sets, &self.weights.map(f64::sqrt))
+        self.polish_with_lambda(sets, &self.weights.map(f64::sqrt), &mut Factors::default())
             .0
     }
 
@@ -81,6 +81,7 @@ impl<const N: usize> Problem<'_, N> {
         &self,
         sets: &[Bound; N],
         sqrt_w: &SVector<f64, 6>,
+        factors: &mut Factors<N>,
     ) -> (RotorVector<N>, Option<SVector<f64, 6>>) {
         let mut u = RotorVector::<N>::zeros();
         for (i, s) in sets.iter().enumerate() {
@@ -98,7 +99,7 @@ impl<const N: usize> Problem<'_, N> {
             }
         }
         // Only the free thrusts move (the SVD may leave 1e-11 on zero columns).
-        let (delta, dual) = least_squares(&m, &rhs);
+        let (delta, dual) = least_squares(&m, &rhs, factors);
         for (i, s) in sets.iter().enumerate() {
             if *s == Bound::Free {
                 u[i] += delta[i];
@@ -221,13 +222,25 @@ impl<const N: usize> Problem<'_, N> {
     /// the exact optimum and its set, or None if no set was found in `rounds`.
     pub fn solve_from(
         &self,
+        sets: [Bound; N],
+        rounds: usize,
+    ) -> Option<(RotorVector<N>, [Bound; N])> {
+        self.solve_from_with(sets, rounds, &mut Factors::default())
+    }
+
+    /// [`Problem::solve_from`], reusing the factorisations in `factors`
+    /// where the same M comes again (the same active set and matrix as a
+    /// solve before: a warm start whose set holds).
+    pub(crate) fn solve_from_with(
+        &self,
         mut sets: [Bound; N],
         rounds: usize,
+        factors: &mut Factors<N>,
     ) -> Option<(RotorVector<N>, [Bound; N])> {
         let mut seen: Vec<[Bound; N]> = Vec::new();
         let (sqrt_w, gradient_scale) = (self.weights.map(f64::sqrt), self.gradient_scale());
         for _ in 0..rounds {
-            let (u, lambda) = self.polish_with_lambda(&sets, &sqrt_w);
+            let (u, lambda) = self.polish_with_lambda(&sets, &sqrt_w, factors);
             match self.violation_given(&u, &sets, 1e-10, lambda, gradient_scale) {
                 None => return Some((u, sets)),
                 Some(Violation::Outside(i, b)) => sets[i] = b,
@@ -270,7 +283,31 @@ pub fn min_norm_least_squares<const N: usize>(
     m: &SMatrix<f64, 6, N>,
     b: &SVector<f64, 6>,
 ) -> RotorVector<N> {
-    least_squares(m, b).0
+    least_squares(m, b, &mut Factors::default()).0
+}
+
+/// The Cholesky factors of the last M one problem polished with (of M M^T
+/// and of M^T M, where they were well conditioned): from one tick to the
+/// next a problem's active set and matrix rarely change, and then neither
+/// do they. Keyed by M itself, bit for bit.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Factors<const N: usize> {
+    key: Option<SMatrix<f64, 6, N>>,
+    rows: Option<Option<Cholesky<f64, Const<6>>>>,
+    cols: Option<Option<Cholesky<f64, Const<N>>>>,
+}
+
+impl<const N: usize> Factors<N> {
+    /// Forgets the factors unless they are of `m`.
+    fn keep_if_of(&mut self, m: &SMatrix<f64, 6, N>) {
+        if self.key.as_ref() != Some(m) {
+            *self = Factors {
+                key: Some(*m),
+                rows: None,
+                cols: None,
+            };
+        }
+    }
 }
 
 /// Steps of iterative refinement of a least-squares solution, at most.
@@ -285,6 +322,7 @@ const RESIDUAL: f64 = 1e-11;
 fn least_squares<const N: usize>(
     m: &SMatrix<f64, 6, N>,
     b: &SVector<f64, 6>,
+    factors: &mut Factors<N>,
 ) -> (RotorVector<N>, Option<SVector<f64, 6>>) {
     let well = |d: &[f64], scale: f64| {
         let min = d.iter().fold(f64::INFINITY, |a, v| a.min(*v));
@@ -296,51 +334,56 @@ fn least_squares<const N: usize>(
         // Every thrust held: nothing to solve.
         return (RotorVector::<N>::zeros(), None);
     }
+    factors.keep_if_of(m);
     if count >= 6 {
-        let mmt = m * m.transpose();
-        let scale = mmt.diagonal().amax();
-        if let Some(ch) = mmt.cholesky() {
-            if well(ch.l_dirty().diagonal().as_slice(), scale) {
-                // Refined, and checked: the normal equations square M's
-                // condition, and an M of rank 5 whose rounding left its
-                // Gram matrix a pivot above the test gave thrusts 1e-5 N
-                // off (seen on random walks); such an M goes on below.
-                let mut y = ch.solve(b);
-                let mut r = b - m * (m.transpose() * y);
-                for _ in 0..REFINEMENTS {
-                    if r.amax() <= 1e-15 * b.amax() {
-                        break;
-                    }
-                    y += ch.solve(&r);
-                    r = b - m * (m.transpose() * y);
+        let rows = factors.rows.get_or_insert_with(|| {
+            let mmt = m * m.transpose();
+            let scale = mmt.diagonal().amax();
+            mmt.cholesky()
+                .filter(|ch| well(ch.l_dirty().diagonal().as_slice(), scale))
+        });
+        if let Some(ch) = rows {
+            // Refined, and checked: the normal equations square M's
+            // condition, and an M of rank 5 whose rounding left its
+            // Gram matrix a pivot above the test gave thrusts 1e-5 N
+            // off (seen on random walks); such an M goes on below.
+            let mut y = ch.solve(b);
+            let mut r = b - m * (m.transpose() * y);
+            for _ in 0..REFINEMENTS {
+                if r.amax() <= 1e-15 * b.amax() {
+                    break;
                 }
-                if r.amax() <= RESIDUAL * b.amax() {
-                    return (m.transpose() * y, Some(y));
-                }
+                y += ch.solve(&r);
+                r = b - m * (m.transpose() * y);
+            }
+            if r.amax() <= RESIDUAL * b.amax() {
+                return (m.transpose() * y, Some(y));
             }
         }
     }
     if count <= 6 {
-        let mut g = m.transpose() * m;
-        let scale = g.diagonal().amax();
-        for i in (0..N).filter(|&i| !used[i]) {
-            g[(i, i)] = scale.max(1.0);
-        }
-        if let Some(ch) = g.cholesky() {
-            if well(ch.l_dirty().diagonal().as_slice(), scale) {
-                let mtb = m.transpose() * b;
-                let mut x = ch.solve(&mtb);
-                let mut r = m.transpose() * (b - m * x);
-                for _ in 0..REFINEMENTS {
-                    if r.amax() <= 1e-15 * mtb.amax() {
-                        break;
-                    }
-                    x += ch.solve(&r);
-                    r = m.transpose() * (b - m * x);
+        let cols = factors.cols.get_or_insert_with(|| {
+            let mut g = m.transpose() * m;
+            let scale = g.diagonal().amax();
+            for i in (0..N).filter(|&i| !used[i]) {
+                g[(i, i)] = scale.max(1.0);
+            }
+            g.cholesky()
+                .filter(|ch| well(ch.l_dirty().diagonal().as_slice(), scale))
+        });
+        if let Some(ch) = cols {
+            let mtb = m.transpose() * b;
+            let mut x = ch.solve(&mtb);
+            let mut r = m.transpose() * (b - m * x);
+            for _ in 0..REFINEMENTS {
+                if r.amax() <= 1e-15 * mtb.amax() {
+                    break;
                 }
-                if r.amax() <= RESIDUAL * mtb.amax() {
-                    return (x, None);
-                }
+                x += ch.solve(&r);
+                r = m.transpose() * (b - m * x);
+            }
+            if r.amax() <= RESIDUAL * mtb.amax() {
+                return (x, None);
             }
         }
     }

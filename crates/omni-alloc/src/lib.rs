@@ -164,6 +164,9 @@ pub struct Allocator<const N: usize = 8> {
     /// The active sets of the last solutions of each [`Slot`]: the next
     /// solve starts there.
     warm: [Option<[Bound; N]>; 3],
+    /// The factorisations of each [`Slot`]'s last polish (reused while its
+    /// active set and matrix stay).
+    factors: [exact::Factors<N>; 3],
     /// What finds the active set.
     solver: Solver,
     /// The last allocation's secondary objective: its centre and scales.
@@ -280,6 +283,7 @@ impl<const N: usize> Allocator<N> {
             last_box: limits,
             qp: None,
             warm: [None; 3],
+            factors: Default::default(),
             solver: Solver::default(),
             secondary: (RotorVector::<N>::zeros(), RotorVector::<N>::repeat(1.0)),
         };

@@ -77,7 +77,8 @@ impl<const N: usize> Allocator<N> {
         };
         if self.solver == Solver::ActiveSet {
             if let Some(start) = self.warm[slot] {
-                if let Some((u, sets)) = problem.solve_from(start, 8) {
+                if let Some((u, sets)) = problem.solve_from_with(start, 8, &mut self.factors[slot])
+                {
                     self.warm[slot] = Some(sets);
                     return Ok(u);
                 }
