@@ -300,7 +300,15 @@ pub(crate) struct Factors<const N: usize> {
 impl<const N: usize> Factors<N> {
     /// Forgets the factors unless they are of `m`.
     fn keep_if_of(&mut self, m: &SMatrix<f64, 6, N>) {
-        if self.key.as_ref() != Some(m) {
+        // Bit for bit, in one branch-free pass (nalgebra's == iterates
+        // element by element through its strides: a quarter of a warm solve).
+        let same = self.key.as_ref().is_some_and(|k| {
+            k.as_slice()
+                .iter()
+                .zip(m.as_slice())
+                .fold(true, |same, (a, b)| same & (a.to_bits() == b.to_bits()))
+        });
+        if !same {
             *self = Factors {
                 key: Some(*m),
                 rows: None,
