@@ -238,7 +238,7 @@ impl<const N: usize> Problem<'_, N> {
         factors: &mut Factors<N>,
     ) -> Option<(RotorVector<N>, [Bound; N])> {
         let mut seen: Vec<[Bound; N]> = Vec::new();
-        let (sqrt_w, gradient_scale) = (self.weights.map(f64::sqrt), self.gradient_scale());
+        let (sqrt_w, gradient_scale) = (factors.sqrt_weights(self.weights), self.gradient_scale());
         for _ in 0..rounds {
             let (u, lambda) = self.polish_with_lambda(&sets, &sqrt_w, factors);
             match self.violation_given(&u, &sets, 1e-10, lambda, gradient_scale) {
@@ -295,6 +295,8 @@ pub(crate) struct Factors<const N: usize> {
     key: Option<SMatrix<f64, 6, N>>,
     rows: Option<Option<Cholesky<f64, Const<6>>>>,
     cols: Option<Option<Cholesky<f64, Const<N>>>>,
+    /// The weights and their square roots.
+    sqrt_w: Option<(SVector<f64, 6>, SVector<f64, 6>)>,
 }
 
 impl<const N: usize> Factors<N> {
@@ -302,20 +304,39 @@ impl<const N: usize> Factors<N> {
     fn keep_if_of(&mut self, m: &SMatrix<f64, 6, N>) {
         // Bit for bit, in one branch-free pass (nalgebra's == iterates
         // element by element through its strides: a quarter of a warm solve).
-        let same = self.key.as_ref().is_some_and(|k| {
-            k.as_slice()
-                .iter()
-                .zip(m.as_slice())
-                .fold(true, |same, (a, b)| same & (a.to_bits() == b.to_bits()))
-        });
+        let same = self
+            .key
+            .as_ref()
+            .is_some_and(|k| bits_equal(k.as_slice(), m.as_slice()));
         if !same {
             *self = Factors {
                 key: Some(*m),
                 rows: None,
                 cols: None,
+                sqrt_w: self.sqrt_w,
             };
         }
     }
+
+    /// The square roots of the weights, kept while the weights stay.
+    fn sqrt_weights(&mut self, w: &SVector<f64, 6>) -> SVector<f64, 6> {
+        match self.sqrt_w {
+            Some((k, r)) if bits_equal(k.as_slice(), w.as_slice()) => r,
+            _ => {
+                let r = w.map(f64::sqrt);
+                self.sqrt_w = Some((*w, r));
+                r
+            }
+        }
+    }
+}
+
+/// Whether two slices hold the same bits, in one branch-free pass.
+fn bits_equal(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(true, |same, (x, y)| same & (x.to_bits() == y.to_bits()))
 }
 
 /// Steps of iterative refinement of a least-squares solution, at most.
