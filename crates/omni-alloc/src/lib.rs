@@ -164,8 +164,8 @@ pub struct Allocator<const N: usize = 8> {
     /// The active sets of the last solutions of each [`Slot`]: the next
     /// solve starts there.
     warm: [Option<[Bound; N]>; 3],
-    /// The factorisations of each [`Slot`]'s last polish (reused while its
-    /// active set and matrix stay).
+    /// The factorisations of each [`Slot`]'s last warm polish (reused while
+    /// its active set and matrix stay).
     factors: [exact::Factors<N>; 3],
     /// What finds the active set.
     solver: Solver,
@@ -552,13 +552,10 @@ impl<const N: usize> Allocator<N> {
             let v = self.pinv_scaled * (rest - self.y * r);
             v.component_mul(&self.scale) + r + self.held_thrust
         } else {
-            // Without the band the reference is zero: the least thrust.
+            // Without the band the reference is zero: the least thrust
+            // (the held thrusts, +0 when none, also make a -0 thrust +0).
             self.secondary = (r, RotorVector::<N>::repeat(1.0));
-            if held {
-                self.pinv * rest + self.held_thrust
-            } else {
-                self.pinv * rest
-            }
+            self.pinv * rest + self.held_thrust
         };
         let (lo, hi) = self.sides_box;
         self.last_box = (lo, hi);

@@ -59,15 +59,13 @@ impl<const N: usize> Allocator<N> {
         let t = self.band.target(self.band.signs(), self.target_scale);
         // Decided without the full box's optimum where it cannot change the
         // decision below: its error is at least 0, and where the sides
-        // attain the demand so does the full box, with at least the least
-        // norm that attains it at all, |Y+ w|^2 (the saturated circle of
-        // the closed-loop bench: 1589 of 1636 full-box solves skipped).
-        let least = if e <= tiny {
-            (self.pinv * chosen).norm_squared()
-        } else {
-            0.0
-        };
-        if e <= tiny && us.norm_squared() <= THRUST_RATIO * (least + t.norm_squared()) {
+        // attain the demand its squared thrust is at least
+        // `least_attaining` (the saturated circle of the closed-loop bench:
+        // 1589 of 1636 full-box solves skipped).
+        if e <= tiny
+            && us.norm_squared()
+                <= THRUST_RATIO * (self.least_attaining(&chosen, e) + t.norm_squared())
+        {
             return Ok(());
         }
         if e > tiny && (2.0 * e).sqrt() <= self.band.hysteresis.gain {
@@ -122,6 +120,23 @@ impl<const N: usize> Allocator<N> {
         Ok(())
     }
 
+    /// A lower bound on the squared thrust of the full box's optimum for a
+    /// demand `w` that the sides' box attains within the error `e` (f1):
+    /// the full box then attains a wrench w* within that error too, with
+    /// at least the least norm that gives w* at all, |Y+ w*| >=
+    /// |Y+ w| - |Y+ W^-1/2|_F sqrt(2 e); less a millionth for rounding.
+    fn least_attaining(&self, w: &Wrench, e: f64) -> f64 {
+        let gain = self
+            .pinv
+            .column_iter()
+            .zip(self.weights.iter())
+            .map(|(c, wk)| c.norm_squared() / wk)
+            .sum::<f64>()
+            .sqrt();
+        let least = ((self.pinv * w).norm() - gain * (2.0 * e).sqrt()).max(0.0);
+        least * least * (1.0 - 1e-6)
+    }
+
     /// The sides of `u` moved along the null space of the free rotors (the
     /// projection of a fixed sign pattern, one of [`NULL_PATTERNS`]): the
     /// rotors inside the band take the sides of that move.
@@ -145,5 +160,60 @@ impl<const N: usize> Allocator<N> {
                 move_[i].signum()
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Method;
+    use omni_model::{Vehicle, GRAVITY};
+
+    /// The bound the sides' shortcut stands on: the full box's optimum of a
+    /// demand it attains needs at least `least_attaining` of squared
+    /// thrust. Over random demands from hover to beyond the rotors, with
+    /// no, one and two failed rotors; it must bind (within 1 % of the
+    /// optimum) for most attained demands, or it would skip nothing.
+    #[test]
+    fn the_least_attaining_thrust_bounds_the_full_box_optimum() {
+        let v = Vehicle::paper_default();
+        let hover = v.hover_wrench(GRAVITY);
+        let mut seed = 12345u64;
+        let mut draw = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for failed in [vec![], vec![2], vec![0, 5]] {
+            let mut a = Allocator::new(&v, Method::Qp);
+            a.set_failed(std::array::from_fn(|i| failed.contains(&i)));
+            let (mut attained, mut tight) = (0, 0);
+            for k in 0..400 {
+                let reach = [5.0, 20.0, 60.0][k % 3];
+                let w = hover
+                    + Wrench::from_fn(|i, _| draw() * if i < 3 { reach } else { reach / 10.0 });
+                let uf = a
+                    .solve_box(&w, Slot::ChosenFull, &RotorVector::<8>::zeros())
+                    .expect("solved");
+                let e = a.error(&uf, &w);
+                let tiny = 1e-12 * (1.0 + a.error(&RotorVector::<8>::zeros(), &w));
+                if e > tiny {
+                    continue;
+                }
+                attained += 1;
+                let least = a.least_attaining(&w, e);
+                let norm = uf.norm_squared();
+                assert!(least <= norm, "{failed:?} {k}: {least} > {norm}");
+                if least >= 0.99 * norm {
+                    tight += 1;
+                }
+            }
+            assert!(attained >= 100, "{failed:?}: {attained} attained");
+            assert!(
+                2 * tight >= attained,
+                "{failed:?}: {tight} of {attained} tight"
+            );
+        }
     }
 }

@@ -4,8 +4,9 @@
 //! allocator's fast path almost every tick); 2 s saturated (a body-frame
 //! 40 N push while yawing at 2.5 rad/s: more than the rotors have, a solve
 //! every tick; the vehicle falls to the ground within a second); the same
-//! in the air (the weight carried too); 10 s of aggressive flight (2 m moves with 90-degree turns
-//! every 2 s: saturated while turning, the band's sides changing). The same
+//! in the air (the weight carried too); 10 s of aggressive flight (2 m
+//! moves with 90-degree turns every 2 s: saturated while turning, the
+//! band's sides changing). The same
 //! hover of the tilted hexarotor (6 rotors) and the dodecarotor (12) gives
 //! the cost of the rotor count, and the bare floor loop of each vehicle
 //! (`floor`) what any loop of that model costs at least.
@@ -45,7 +46,7 @@ fn bench(c: &mut Criterion) {
         "duration = 2.0\nsetpoint = { force = [40.0, 0.0, 0.0], rates = [0.0, 0.0, 2.5] }",
     );
     // The same push with the weight carried (28.5 N up, body FRD): it flies
-    // a sinking circle at 14 m/s^2 and stays in the air for the 2 s (the
+    // a sinking circle at 13 m/s^2 and stays in the air for the 2 s (the
     // case above falls: its force setpoint is the whole body force, so the
     // vehicle lies on the ground within a second, its solves unchanging).
     let saturated_air = scenario::<8>(
