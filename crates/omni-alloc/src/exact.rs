@@ -286,8 +286,8 @@ pub fn min_norm_least_squares<const N: usize>(
     least_squares(m, b, &mut Factors::default()).0
 }
 
-/// The Cholesky factors of the last M one problem's warm solve polished with (of M M^T
-/// and of M^T M, where they were well conditioned): from one tick to the
+/// The Cholesky factors (of M M^T and of M^T M, where well conditioned) of
+/// the last M a problem's warm solves polished with: from one tick to the
 /// next a problem's active set and matrix rarely change, and then neither
 /// do they. Keyed by M itself, bit for bit.
 #[derive(Clone, Debug, Default)]
