@@ -240,6 +240,72 @@ impl FeasibleSet {
     }
 }
 
+/// The step a turn's path is judged at ([`FeasibleSet::toward`]), rad.
+const PATH_STEP: f64 = 0.035;
+
+impl FeasibleSet {
+    /// The up direction farthest along the great circle from `from`
+    /// towards `to` (body FRD) that is reached with at least `margin` and
+    /// `clear` newtons of band clearance ([`FeasibleSet::clear`]) all the
+    /// way (judged every [`PATH_STEP`] from `from`): `to` when the whole turn keeps
+    /// them, `from` when the first step does not (or when the two are
+    /// opposite, with no one great circle between them).
+    pub fn toward(
+        &self,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+        margin: f64,
+        clear: f64,
+    ) -> Vector3<f64> {
+        self.walk(from, to, margin, clear).0
+    }
+
+    /// Whether the whole turn from `from` to `to` (body FRD up directions,
+    /// along their great circle) keeps `margin` and `clear`
+    /// ([`FeasibleSet::toward`] reaches `to`).
+    pub fn path_keeps(
+        &self,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+        margin: f64,
+        clear: f64,
+    ) -> bool {
+        self.walk(from, to, margin, clear).1
+    }
+
+    /// [`FeasibleSet::toward`]'s walk: the point reached (unit) and whether
+    /// it is `to` (exactly, when the whole turn keeps the margin).
+    fn walk(
+        &self,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+        margin: f64,
+        clear: f64,
+    ) -> (Vector3<f64>, bool) {
+        let (a, b) = (from.normalize(), to.normalize());
+        let angle = a.dot(&b).clamp(-1.0, 1.0).acos();
+        let Some(axis) = nalgebra::Unit::try_new(a.cross(&b), 1e-9) else {
+            return if angle < 1.0 { (b, true) } else { (a, false) };
+        };
+        // At whole steps from `from` (a turn to a point reached is judged
+        // at the same attitudes), and at `to`.
+        let steps = (angle / PATH_STEP).ceil().max(1.0) as usize;
+        let mut reached = a;
+        for k in 1..=steps {
+            let p = if k == steps {
+                b
+            } else {
+                nalgebra::Rotation3::from_axis_angle(&axis, k as f64 * PATH_STEP) * a
+            };
+            if self.margin(&p) < margin || !self.clear(&p, clear) {
+                return (reached, false);
+            }
+            reached = p;
+        }
+        (b, true)
+    }
+}
+
 /// The least rotation taking `a` to `b` (half a turn about a normal of
 /// `a` when they are opposite).
 pub fn turn_between(a: &Vector3<f64>, b: &Vector3<f64>) -> UnitQuaternion<f64> {
@@ -262,143 +328,4 @@ pub fn attitude_with_up(up: &Vector3<f64>) -> UnitQuaternion<f64> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::analysis::{Pure, PureWrenchLp};
-    use crate::{Allocator, Method};
-
-    /// A sagging supply's set, scaled from the full one, agrees with the
-    /// LP over the allocator's own capped bounds (a second method), and
-    /// shrinks: fewer attitudes, smaller margins.
-    #[test]
-    fn the_set_under_a_supply_cap_is_the_lp_over_the_capped_bounds() {
-        let v = Vehicle::paper_default();
-        let w = v.mass() * GRAVITY;
-        let failed: [bool; 8] = std::array::from_fn(|i| i == 5);
-        let full = FeasibleSet::new(&v, &failed).unwrap();
-        let same = full.with_supply(1.0);
-        assert_eq!(same.share(0.1), full.share(0.1));
-        assert_eq!(same.best(), full.best());
-        let mut last = (full.hover_share(), full.best().1);
-        for f in [0.95, 0.9, 0.85, 0.8] {
-            let set = full.with_supply(f);
-            let mut alloc = Allocator::new(&v, Method::Qp);
-            alloc.set_failed(failed);
-            alloc.set_supply(f);
-            let (lo, hi) = alloc.bounds();
-            let mut lp =
-                PureWrenchLp::new(v.effectiveness(), &lo, &hi, &failed, Pure::Force).unwrap();
-            for d in sphere(200) {
-                let lift = lp.max_along(&d).unwrap() / w - 1.0;
-                let m = set.margin(&d);
-                assert!(m <= lift + 0.01, "f {f} {d:?}: {m} > {lift}");
-                if m >= 0.0 {
-                    assert!(lift >= -0.01, "f {f} {d:?}: {m} at lift {lift}");
-                }
-            }
-            let now = (set.hover_share(), set.best().1);
-            assert!(
-                now.0 <= last.0 && now.1 < last.1,
-                "f {f}: {now:?} after {last:?}"
-            );
-            last = now;
-        }
-        assert!(last.0 < 0.9 * full.hover_share(), "{last:?}");
-    }
-
-    /// The margin's sign agrees with the exact LP along up (the largest
-    /// pure force there against the weight), away from the edge.
-    #[test]
-    fn the_margin_agrees_with_the_exact_lp_at_every_direction() {
-        let v = Vehicle::paper_default();
-        let w = v.mass() * GRAVITY;
-        for failed_rotor in [None, Some(0), Some(5)] {
-            let failed: [bool; 8] = std::array::from_fn(|i| Some(i) == failed_rotor);
-            let set = FeasibleSet::new(&v, &failed).unwrap();
-            let mut alloc = Allocator::new(&v, Method::Qp);
-            alloc.set_failed(failed);
-            let (lo, hi) = alloc.bounds();
-            let mut lp =
-                PureWrenchLp::new(v.effectiveness(), &lo, &hi, &failed, Pure::Force).unwrap();
-            for d in sphere(300) {
-                let lift = lp.max_along(&d).unwrap() / w - 1.0;
-                let m = set.margin(&d);
-                // The ball margin is at most the margin along up itself,
-                // and hover is possible wherever it is not negative.
-                // (Sampling: within a hundredth.)
-                assert!(m <= lift + 0.01, "{failed_rotor:?} {d:?}: {m} > {lift}");
-                if m >= 0.0 {
-                    assert!(lift >= -0.01, "{failed_rotor:?} {d:?}: {m} at lift {lift}");
-                }
-                // It is a ball: every pure force within it is available.
-                if m > 0.01 {
-                    let f = d * w;
-                    for e in sphere(40) {
-                        let g = f + e * (0.98 * m * w);
-                        let reach = lp.max_along(&g).unwrap();
-                        assert!(reach >= g.norm() * (1.0 - 1e-6), "{d:?} {e:?}: {m}");
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn two_adjacent_rotors_out_hover_only_in_a_sliver_that_most_lift_finds() {
-        // Rotors 1 and 2: hover at a few candidates, none with a ball margin
-        // (the sliver is narrower than the spacing): `best` is no hover.
-        let v = Vehicle::paper_default();
-        let failed: [bool; 8] = std::array::from_fn(|i| i < 2);
-        let set = FeasibleSet::new(&v, &failed).unwrap();
-        let (best, m) = set.best();
-        let (up, lift) = set.most_lift();
-        assert!(
-            m < 0.0 && set.hover_share() > 0.0,
-            "{m} {}",
-            set.hover_share()
-        );
-        assert!(lift >= 0.0, "{lift}");
-        // Against the LP: the most lift is the LP's there, more than at the
-        // best margin's direction, and no candidate has more.
-        let w = v.mass() * GRAVITY;
-        let (lo, hi) = v.thrust_limits();
-        let mut lp = PureWrenchLp::new(v.effectiveness(), &lo, &hi, &failed, Pure::Force).unwrap();
-        let mut at = |d: &Vector3<f64>| lp.max_along(d).unwrap() / w - 1.0;
-        assert!((at(&up) - lift).abs() < 1e-6 && at(&best) < lift, "{lift}");
-        for d in sphere(CANDIDATES) {
-            assert!(at(&d) <= lift + 1e-9);
-        }
-    }
-
-    #[test]
-    fn one_rotor_out_leaves_part_of_the_sphere_and_a_strong_best() {
-        let v = Vehicle::paper_default();
-        let all = FeasibleSet::new(&v, &[false; 8]).unwrap();
-        assert!(all.share(0.2) == 1.0, "{}", all.share(0.2));
-        let failed: [bool; 8] = std::array::from_fn(|i| i == 5);
-        let set = FeasibleSet::new(&v, &failed).unwrap();
-        // The figure: hover at 53-60 % of attitudes.
-        let share = set.hover_share();
-        assert!((0.53..0.62).contains(&share), "{share}");
-        assert!(set.share(0.0) <= share && set.share(0.1) < set.share(0.0));
-        let (best, m) = set.best();
-        assert!(m > 0.2, "{m} at {best:?}");
-        let level = set.margin(&Vector3::new(0.0, 0.0, -1.0));
-        assert!((0.04..m).contains(&level), "{level}");
-        // The nearest attitude with margin 0.2 is on the set's edge.
-        let up_level = Vector3::new(0.0, 0.0, -1.0);
-        let roll45 = nalgebra::UnitQuaternion::from_euler_angles(0.785, 0.0, 0.0)
-            .inverse_transform_vector(&up_level);
-        for up in sphere(50).into_iter().chain([up_level, roll45]) {
-            let near = set.nearest(&up, 0.2).unwrap();
-            let m = set.margin(&near);
-            assert!(m >= 0.2 - 1e-9, "{m}");
-            if set.margin(&up) < 0.2 {
-                // On the edge, within the bisection's resolution.
-                assert!(m < 0.25, "not on the edge: {m}");
-            } else {
-                assert_eq!(near, up.normalize());
-            }
-        }
-    }
-}
+mod tests;

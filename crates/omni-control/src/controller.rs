@@ -297,10 +297,12 @@ impl<const N: usize> FlightController<N> {
         open_loop
     }
 
-    /// The failover's settings now: FD_* as set, or the touchdown's from
-    /// when a landing (AUTO.LAND, a return's or a mission's) comes within
-    /// [`TOUCHDOWN_LEVEL_ALT`] of home to its end (latched: the estimate's
-    /// noise about that height does not switch the attitude back and forth).
+    /// The failover's settings now: FD_* as set; while a landing (AUTO.LAND,
+    /// a return's or a mission's) descends, the descent's
+    /// ([`FailoverSettings::descent`]); the touchdown's from when it comes
+    /// within [`TOUCHDOWN_LEVEL_ALT`] of home to its end (latched: the
+    /// estimate's noise about that height does not switch the attitude
+    /// back and forth).
     fn failover_settings(&mut self, e: &Estimate) -> FailoverSettings {
         let landing = self.land.state() == LandedState::Landing
             && matches!(self.commander.mode, Mode::Land | Mode::Rtl | Mode::Mission);
@@ -309,6 +311,8 @@ impl<const N: usize> FlightController<N> {
         let s = self.gains.failover;
         if self.touchdown {
             s.touchdown()
+        } else if landing {
+            s.descent()
         } else {
             s
         }

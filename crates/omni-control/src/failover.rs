@@ -35,6 +35,10 @@ pub enum AttitudeChoice {
     Nearest,
     /// The attitude of largest margin (most control left), 1.
     Strongest,
+    /// The nearest with the margin if the turn there from the attitude
+    /// held keeps it, else as far towards the target as it does (a
+    /// landing's; no parameter value: [`FailoverSettings::descent`]).
+    Along,
 }
 
 /// The failover settings, from parameters.
@@ -73,16 +77,31 @@ const TOUCHDOWN_MARGIN: f64 = 0.02;
 
 impl FailoverSettings {
     /// The settings of the last [`TOUCHDOWN_LEVEL_ALT`] of a landing: the
-    /// nearest attitude to the level target that hovers with
-    /// [`TOUCHDOWN_MARGIN`] and keeps every working rotor off zero thrust
-    /// (a band clearance of 0 N where the set judges it): a tilt tips the
-    /// vehicle over its contact point, a small margin lasts the seconds left.
+    /// descent's, with [`TOUCHDOWN_MARGIN`] for FD_ATT_MARGIN and
+    /// FD_ATT_TARGET and every working rotor kept off zero thrust (a band
+    /// clearance of 0 N where the set judges it): the attitude nearest
+    /// level that the turn from the one held reaches with that margin (a
+    /// tilt tips the vehicle over its contact point, a small margin lasts
+    /// the seconds left).
     pub fn touchdown(self) -> FailoverSettings {
         FailoverSettings {
             margin: TOUCHDOWN_MARGIN,
             target: TOUCHDOWN_MARGIN,
-            choice: AttitudeChoice::Nearest,
             band_clear: 0.0,
+            ..self.descent()
+        }
+    }
+
+    /// The settings of a landing's descent ([`AttitudeChoice::Along`]):
+    /// the level target's nearest attitude with FD_ATT_TARGET when the
+    /// turn from the attitude held keeps FD_ATT_MARGIN all the way, else
+    /// as far towards level as the turn keeps FD_ATT_TARGET. The nearest
+    /// may lie across attitudes that do not hover: rotors 4+6 failing in a
+    /// roll-90 hold held roll 134, and the landing's level target turned
+    /// it 145 degrees to roll -11 at 3 m, onto the ground at 2.5 m/s.
+    pub fn descent(self) -> FailoverSettings {
+        FailoverSettings {
+            choice: AttitudeChoice::Along,
             ..self
         }
     }
@@ -280,7 +299,21 @@ impl Failover {
         let up = q.inverse_transform_vector(&-Vector3::z());
         let (best, best_margin) = set.best();
         let clear = s.band_clear;
-        let to_up = if set.margin(&up) >= s.margin.min(best_margin) && set.clear(&up, clear) {
+        let held = self
+            .last
+            .map(|(_, to, _)| to.inverse_transform_vector(&-Vector3::z()));
+        let along = held.filter(|_| s.choice == AttitudeChoice::Along);
+        let to_up = if let Some(from) = along {
+            // The nearest with the margin where the turn there keeps
+            // FD_ATT_MARGIN all the way, else as far towards the target as
+            // the margin lasts.
+            let u = set
+                .nearest_clear(&up, s.target, clear)
+                .or_else(|| set.nearest(&up, s.target))
+                .filter(|n| set.path_keeps(&from, n, s.margin, clear))
+                .unwrap_or_else(|| set.toward(&from, &up, s.target, clear));
+            (u.angle(&up) > 1e-6).then_some(u)
+        } else if set.margin(&up) >= s.margin.min(best_margin) && set.clear(&up, clear) {
             None
         } else if s.choice == AttitudeChoice::Strongest || best_margin < s.target {
             Some(best)

@@ -211,3 +211,47 @@ fn a_double_failure_acts_after_the_turn_and_a_repair_ends_the_clamp() {
     assert_eq!(f.failed(&v, &[false; 8], &s, &mut log), Degraded::Continue);
     assert!(!f.active());
 }
+
+/// A landing's descent turns towards level only where the turn keeps the
+/// hover margin (defaults), over holds at roll 60..120 with two rotors
+/// out (4 and 6, or 1 and 8): it never leaves the great circle towards
+/// level nor the margin on the way, and it does turn part of the way
+/// where the nearest level attitude with the margin lies across
+/// attitudes without it (the hold's own settings would turn there).
+#[test]
+fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
+    let v = Vehicle::paper_default();
+    let s = crate::gains::Gains::read(&crate::params::Params::default()).failover;
+    let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
+    let level = UnitQuaternion::identity();
+    let (mut across, mut part_way) = (0, 0);
+    for pair in [[3, 5], [0, 7]] {
+        let failed: [bool; 8] = std::array::from_fn(|i| pair.contains(&i));
+        for roll in (60..=120).step_by(5) {
+            let (mut f, mut log) = (Failover::default(), Log::default());
+            f.failed(&v, &failed, &s, &mut log);
+            let set = f.set.clone().unwrap();
+            let hold = UnitQuaternion::from_euler_angles(f64::from(roll).to_radians(), 0.0, 0.0);
+            let held = f.clamp(&hold, &s, 0.0, &mut log);
+            let nearest = f.clamp(&level, &s, 0.0, &mut log);
+            f.clamp(&hold, &s, 0.0, &mut log);
+            let down = f.clamp(&level, &s.descent(), 0.0, &mut log);
+            let (a, b, c) = (up(&held), up(&down), up(&level));
+            let what = format!("{pair:?} roll {roll}: {down:?} from {held:?}");
+            assert!(set.path_keeps(&a, &b, s.margin, s.band_clear), "{what}");
+            let n = up(&nearest);
+            if set.path_keeps(&a, &n, s.margin, s.band_clear) {
+                assert!(b.angle(&n) < 1e-6, "{what}: not the nearest");
+            } else {
+                across += 1;
+                let on_arc = a.angle(&b) + b.angle(&c) - a.angle(&c);
+                assert!(on_arc.abs() < 1e-6, "{what}: off the arc");
+                part_way += usize::from(b.angle(&c) < a.angle(&c) - 0.1);
+            }
+        }
+    }
+    assert!(
+        across >= 10 && part_way >= 3,
+        "{across} across, {part_way} part way"
+    );
+}
