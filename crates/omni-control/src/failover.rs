@@ -313,8 +313,15 @@ impl Failover {
                 .filter(|n| set.path_keeps(&from, n, s.margin, clear))
                 .unwrap_or_else(|| set.toward(&from, &up, s.target, clear));
             (u.angle(&up) > 1e-6).then_some(u)
-        } else if set.margin(&up) >= s.margin.min(best_margin) && set.clear(&up, clear) {
-            None
+        } else if set.margin(&up) >= s.margin.min(best_margin) {
+            // Hovers with the margin: turned only to be clear of the band,
+            // and only where the turn there hovers all the way (rotors 4+8
+            // failing level, margin 0.047 there, turned 76 degrees for the
+            // clearance, through a 7.5 % shortfall, and fell 3 m).
+            (!set.clear(&up, clear))
+                .then(|| set.nearest_clear(&up, s.target, clear))
+                .flatten()
+                .filter(|n| set.path_keeps(&up, n, 0.0, f64::NEG_INFINITY))
         } else if s.choice == AttitudeChoice::Strongest || best_margin < s.target {
             Some(best)
         } else {

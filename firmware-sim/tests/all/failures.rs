@@ -230,20 +230,21 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     // Not found, so not lost either: rotors 4+5 at roll 90 run near zero
     // speed there, and stopping them changes nothing (the hold goes on).
     assert!(untold.len() <= 1, "{untold:#?}");
-    // Not yet what the issue asks (every one): a floor, measured 27 of 48
+    // Not yet what the issue asks (every one): a floor, measured 29 of 48
     // landed within 1 m below 1 m/s (19 before the descent turned only
-    // where the turn keeps the margin, `FailoverSettings::descent`); the
-    // 16 cases of the 8 pairs that leave only a sliver of attitudes crash,
-    // and 4 others fall during the first turn.
+    // where the turn keeps the margin, `FailoverSettings::descent`, 27
+    // before no turn for the band's clearance crossed attitudes without
+    // hover); the 16 cases of the 8 pairs that leave only a sliver of
+    // attitudes crash, and 2 roll-90 holds fall (2+7, 4+6).
     let good = cases - bad.len();
-    assert!(good >= 27, "{good} of {cases} good; the rest: {bad:#?}");
+    assert!(good >= 29, "{good} of {cases} good; the rest: {bad:#?}");
     // Levelled before touchdown as far as the turn keeps the margin (the
-    // last metre: FailoverSettings::touchdown): 12 of those 27 touch down
-    // within 10 degrees of level; the other 15 at 48-100 degrees, where
+    // last metre: FailoverSettings::touchdown): 16 of those 29 touch down
+    // within 10 degrees of level; the other 13 at 48-100 degrees, where
     // levelling would cross attitudes that do not hover (it did before,
     // 18 of 19 level, and the crossing put 8 others on the ground).
     assert!(
-        level >= 12,
+        level >= 16,
         "{level} of {good} good landings within 10 degrees of level"
     );
 }

@@ -255,3 +255,26 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
         "{across} across, {part_way} part way"
     );
 }
+
+/// A target that hovers with the margin but holds a rotor in its band is
+/// turned clear of it only where the turn hovers all the way: rotors 4+8
+/// (or 1+5) failing level (margin 0.047 there) stay level, where the
+/// nearest clear attitude with FD_ATT_TARGET is 76 degrees away through a
+/// 7.5 % shortfall of lift (defaults).
+#[test]
+fn no_turn_for_the_band_crosses_attitudes_that_do_not_hover() {
+    let v = Vehicle::paper_default();
+    let s = crate::gains::Gains::read(&crate::params::Params::default()).failover;
+    let level = UnitQuaternion::identity();
+    let up = -Vector3::z();
+    for pair in [[3, 7], [0, 4]] {
+        let (mut f, mut log) = (Failover::default(), Log::default());
+        let failed: [bool; 8] = std::array::from_fn(|i| pair.contains(&i));
+        f.failed(&v, &failed, &s, &mut log);
+        let set = f.set.clone().unwrap();
+        assert!(set.margin(&up) >= s.margin && !set.clear(&up, s.band_clear));
+        let clear = set.nearest_clear(&up, s.target, s.band_clear).unwrap();
+        assert!(!set.path_keeps(&up, &clear, 0.0, f64::NEG_INFINITY));
+        assert_eq!(f.clamp(&level, &s, 0.0, &mut log), level, "{pair:?}");
+    }
+}
