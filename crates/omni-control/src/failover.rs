@@ -299,11 +299,14 @@ impl Failover {
         let up = q.inverse_transform_vector(&-Vector3::z());
         let (best, best_margin) = set.best();
         let clear = s.band_clear;
-        let held = self
-            .last
-            .map(|(_, to, _)| to.inverse_transform_vector(&-Vector3::z()));
+        let held = self.last.map(|(_, to, _)| to);
         let along = held.filter(|_| s.choice == AttitudeChoice::Along);
-        let to_up = if let Some(from) = along {
+        // What is turned to the chosen up direction: the target, or, along
+        // a landing's turn, the attitude held (the target's heading, AUTO.
+        // LAND's level at the heading, is not turned to: rotors 4+6 out at
+        // roll 134 yawed 90 degrees on it and sank 2 m).
+        let (base, to_up) = if let Some(h) = along {
+            let from = h.inverse_transform_vector(&-Vector3::z());
             // The nearest with the margin where the turn there keeps
             // FD_ATT_MARGIN all the way, else as far towards the target as
             // the margin lasts.
@@ -312,27 +315,34 @@ impl Failover {
                 .or_else(|| set.nearest(&up, s.target))
                 .filter(|n| set.path_keeps(&from, n, s.margin, clear))
                 .unwrap_or_else(|| set.toward(&from, &up, s.target, clear));
-            (u.angle(&up) > 1e-6).then_some(u)
+            (h, Some(u))
         } else if set.margin(&up) >= s.margin.min(best_margin) {
             // Hovers with the margin: turned only to be clear of the band,
             // and only where the turn there hovers all the way (rotors 4+8
             // failing level, margin 0.047 there, turned 76 degrees for the
             // clearance, through a 7.5 % shortfall, and fell 3 m).
-            (!set.clear(&up, clear))
+            let u = (!set.clear(&up, clear))
                 .then(|| set.nearest_clear(&up, s.target, clear))
                 .flatten()
-                .filter(|n| set.path_keeps(&up, n, 0.0, f64::NEG_INFINITY))
+                .filter(|n| set.path_keeps(&up, n, 0.0, f64::NEG_INFINITY));
+            (*q, u)
         } else if s.choice == AttitudeChoice::Strongest || best_margin < s.target {
-            Some(best)
+            (*q, Some(best))
         } else {
             // Clear of the band if some attitude with the margin is.
-            set.nearest_clear(&up, s.target, clear)
-                .or_else(|| set.nearest(&up, s.target))
+            let u = set
+                .nearest_clear(&up, s.target, clear)
+                .or_else(|| set.nearest(&up, s.target));
+            (*q, u)
         };
         let to = match to_up {
             None => *q,
             Some(u) => {
-                let to = q * turn_between(&u, &up);
+                let to = base * turn_between(&u, &base.inverse_transform_vector(&-Vector3::z()));
+                if to.angle_to(q) < 1e-9 {
+                    self.last = Some((*q, *q, set.margin(&up)));
+                    return *q;
+                }
                 if self.told.is_none_or(|at| t - at >= CLAMP_TEXT_EVERY) {
                     self.told = Some(t);
                     let (r, p, y) = to.euler_angles();

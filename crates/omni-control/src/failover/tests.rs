@@ -116,7 +116,9 @@ fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
         let to = f.clamp(&q, &s.touchdown(), 0.0, &mut log);
         assert!(set.margin(&up(&to)) >= 0.02 - 1e-9, "{q:?}");
     }
-    // The cache follows the settings: level under both, in turn.
+    // The cache follows the settings: level under both, in turn (a
+    // landing's turn starts from the attitude held: held first).
+    assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
     assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
     assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
     assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
@@ -217,13 +219,15 @@ fn a_double_failure_acts_after_the_turn_and_a_repair_ends_the_clamp() {
 /// out (4 and 6, or 1 and 8): it never leaves the great circle towards
 /// level nor the margin on the way, and it does turn part of the way
 /// where the nearest level attitude with the margin lies across
-/// attitudes without it (the hold's own settings would turn there).
+/// attitudes without it (the hold's own settings would turn there); the
+/// turn is a pure tilt from the attitude held.
 #[test]
 fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
     let v = Vehicle::paper_default();
     let s = crate::gains::Gains::read(&crate::params::Params::default()).failover;
     let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
-    let level = UnitQuaternion::identity();
+    // Level at a heading of its own (AUTO.LAND's is the estimate's).
+    let level = UnitQuaternion::from_euler_angles(0.0, 0.0, 1.0);
     let (mut across, mut part_way) = (0, 0);
     for pair in [[3, 5], [0, 7]] {
         let failed: [bool; 8] = std::array::from_fn(|i| pair.contains(&i));
@@ -239,6 +243,12 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
             let (a, b, c) = (up(&held), up(&down), up(&level));
             let what = format!("{pair:?} roll {roll}: {down:?} from {held:?}");
             assert!(set.path_keeps(&a, &b, s.margin, s.band_clear), "{what}");
+            // A pure tilt from the attitude held: no turn about the vertical
+            // (the level target's heading is not turned to).
+            assert!(
+                (held.angle_to(&down) - a.angle(&b)).abs() < 1e-6,
+                "{what}: yawed"
+            );
             let n = up(&nearest);
             if set.path_keeps(&a, &n, s.margin, s.band_clear) {
                 assert!(b.angle(&n) < 1e-6, "{what}: not the nearest");
