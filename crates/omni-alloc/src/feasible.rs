@@ -273,8 +273,32 @@ impl FeasibleSet {
         self.walk(from, to, margin, clear).1
     }
 
+    /// Whether the margin at `up` (body FRD, unit) is at least `margin`
+    /// ([`FeasibleSet::margin`]); for `margin` <= 0 without the ball's
+    /// bisection (one pass over the candidates: the margin is below 0
+    /// exactly where the least lift within the spacing, or at the nearest
+    /// candidate, is, and is that lift there).
+    fn has_margin(&self, up: &Vector3<f64>, margin: f64) -> bool {
+        if margin > 0.0 {
+            return self.margin(up) >= margin;
+        }
+        let (mut nearest, mut least) = ((f64::NEG_INFINITY, 0.0), f64::INFINITY);
+        for (c, l, _) in &self.candidates {
+            let cos = c.dot(up).clamp(-1.0, 1.0);
+            if cos > nearest.0 {
+                nearest = (cos, *l);
+            }
+            if cos.acos() <= self.spacing {
+                least = least.min(*l);
+            }
+        }
+        least.min(nearest.1) >= margin
+    }
+
     /// [`FeasibleSet::toward`]'s walk: the point reached (unit) and whether
-    /// it is `to` (exactly, when the whole turn keeps the margin).
+    /// it is `to` (exactly, when the whole turn keeps the margin). `from`
+    /// itself is not judged (a walk out of attitudes without the margin
+    /// judges where it goes).
     fn walk(
         &self,
         from: &Vector3<f64>,
@@ -297,7 +321,7 @@ impl FeasibleSet {
             } else {
                 nalgebra::Rotation3::from_axis_angle(&axis, k as f64 * PATH_STEP) * a
             };
-            if self.margin(&p) < margin || !self.clear(&p, clear) {
+            if !self.has_margin(&p, margin) || !self.clear(&p, clear) {
                 return (reached, false);
             }
             reached = p;

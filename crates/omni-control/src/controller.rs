@@ -416,12 +416,18 @@ impl<const N: usize> FlightController<N> {
         match t.rotation {
             Rotation::Hold => t.rotation = Rotation::Attitude(self.att_ref.attitude),
             Rotation::Attitude(q) => {
-                let q = self.failover.clamp(&q, &fs, self.t, &mut self.log);
+                let now = Some(&self.att_ref.attitude);
+                let q = self
+                    .failover
+                    .clamp_from(&q, now, &fs, self.t, &mut self.log);
                 self.att_ref.to_attitude(&q, att, dt)
             }
             Rotation::Rates(w) => self.att_ref.to_rates(&w, att, dt),
             Rotation::Turning { attitude, rates } => {
-                let q = self.failover.clamp(&attitude, &fs, self.t, &mut self.log);
+                let now = Some(&self.att_ref.attitude);
+                let q = self
+                    .failover
+                    .clamp_from(&attitude, now, &fs, self.t, &mut self.log);
                 // A clamped attitude does not turn as asked: no feed-forward.
                 let ff = if q == attitude {
                     rates

@@ -35,8 +35,9 @@ pub enum AttitudeChoice {
     Nearest,
     /// The attitude of largest margin (most control left), 1.
     Strongest,
-    /// The nearest with the margin if the turn there from the attitude
-    /// held keeps it, else as far towards the target as it does (a
+    /// From the attitude reference (else the attitude held): the target
+    /// if the turn there keeps the margin, else the nearest with it if
+    /// that turn does, else as far towards the target as it does (a
     /// landing's; no parameter value: [`FailoverSettings::descent`]).
     Along,
 }
@@ -93,9 +94,10 @@ impl FailoverSettings {
     }
 
     /// The settings of a landing's descent ([`AttitudeChoice::Along`]):
-    /// the level target's nearest attitude with FD_ATT_TARGET when the
-    /// turn from the attitude held keeps FD_ATT_MARGIN all the way, else
-    /// as far towards level as the turn keeps FD_ATT_TARGET. The nearest
+    /// the level target itself, or else its nearest attitude with
+    /// FD_ATT_TARGET, when the turn there from the attitude reference
+    /// keeps FD_ATT_MARGIN all the way, else as far towards level as the
+    /// turn keeps FD_ATT_TARGET (a tilt, no turn about the vertical). The nearest
     /// may lie across attitudes that do not hover: rotors 4+6 failing in a
     /// roll-90 hold held roll 134, and the landing's level target turned
     /// it 145 degrees to roll -11 at 3 m, onto the ground at 2.5 m/s.
@@ -278,13 +280,31 @@ impl Failover {
         self.set.is_some()
     }
 
-    /// The attitude to hold for a target `q` (body FRD to NED): `q` when
-    /// the working rotors hover there with the margin, else `q` turned
-    /// (least rotation of its up direction) to the chosen attitude with it;
-    /// told at most once a second.
+    /// [`Failover::clamp_from`] with no attitude reference: a landing's
+    /// turn starts from the attitude last held.
     pub fn clamp(
         &mut self,
         q: &UnitQuaternion<f64>,
+        s: &FailoverSettings,
+        t: f64,
+        log: &mut Log,
+    ) -> UnitQuaternion<f64> {
+        self.clamp_from(q, None, s, t, log)
+    }
+
+    /// The attitude to hold for a target `q` (body FRD to NED): `q` when
+    /// the working rotors hover there with the margin, else `q` turned
+    /// (least rotation of its up direction) to the chosen attitude with it;
+    /// told at most once a second. A landing's choice
+    /// ([`AttitudeChoice::Along`], whatever FD_ATT_MODE says) starts from
+    /// `now` (the attitude reference, body FRD to NED), else the attitude
+    /// last held: `q` if the turn there keeps the margin, else `now`
+    /// tilted (no turn about the vertical: `q`'s heading is not taken) to
+    /// the up direction chosen.
+    pub fn clamp_from(
+        &mut self,
+        q: &UnitQuaternion<f64>,
+        now: Option<&UnitQuaternion<f64>>,
         s: &FailoverSettings,
         t: f64,
         log: &mut Log,
@@ -299,7 +319,7 @@ impl Failover {
         let up = q.inverse_transform_vector(&-Vector3::z());
         let (best, best_margin) = set.best();
         let clear = s.band_clear;
-        let held = self.last.map(|(_, to, _)| to);
+        let held = now.copied().or(self.last.map(|(_, to, _)| to));
         let along = held.filter(|_| s.choice == AttitudeChoice::Along);
         // What is turned to the chosen up direction: the target, or, along
         // a landing's turn, the attitude held (the target's heading, AUTO.
@@ -307,15 +327,19 @@ impl Failover {
         // roll 134 yawed 90 degrees on it and sank 2 m).
         let (base, to_up) = if let Some(h) = along {
             let from = h.inverse_transform_vector(&-Vector3::z());
-            // The nearest with the margin where the turn there keeps
-            // FD_ATT_MARGIN all the way, else as far towards the target as
-            // the margin lasts.
-            let u = set
-                .nearest_clear(&up, s.target, clear)
-                .or_else(|| set.nearest(&up, s.target))
-                .filter(|n| set.path_keeps(&from, n, s.margin, clear))
-                .unwrap_or_else(|| set.toward(&from, &up, s.target, clear));
-            (h, Some(u))
+            if set.path_keeps(&from, &up, s.margin, clear) {
+                // The target itself, heading and all.
+                (*q, None)
+            } else {
+                // The nearest with the margin where the turn there keeps
+                // FD_ATT_MARGIN all the way, else as far towards the
+                // target as the margin lasts.
+                let u = set
+                    .nearest_clear(&up, s.target, clear)
+                    .filter(|n| set.path_keeps(&from, n, s.margin, clear))
+                    .unwrap_or_else(|| set.toward(&from, &up, s.target, clear));
+                (h, Some(u))
+            }
         } else if set.margin(&up) >= s.margin.min(best_margin) {
             // Hovers with the margin: turned only to be clear of the band,
             // and only where the turn there hovers all the way (rotors 4+8

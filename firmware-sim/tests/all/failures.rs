@@ -236,9 +236,9 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     // before no turn for the band's clearance crossed attitudes without
     // hover; 29 before the descent kept the heading held, which landed 4+6
     // at roll 90 but moved 3+5 level and 2+6 at roll 90 past the bounds:
-    // 1.55 m, 1.04 m/s; 0.99 m, 1.46 m/s). The 16 cases of the 8 pairs
+    // 1.55 m, 1.04 m/s; 0.97 m, 1.83 m/s). The 16 cases of the 8 pairs
     // that leave only a sliver of attitudes crash; 2+7 at roll 90 comes
-    // down at 1.67 m/s.
+    // down at 1.39 m/s.
     let good = cases - bad.len();
     assert!(good >= 28, "{good} of {cases} good; the rest: {bad:#?}");
     // Levelled before touchdown as far as the turn keeps the margin (the

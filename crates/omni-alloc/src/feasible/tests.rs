@@ -183,3 +183,21 @@ fn a_turn_goes_as_far_as_the_margin_lasts_along_it() {
     }
     assert!(stopped > 5, "only {stopped} turns stopped part way");
 }
+
+/// The walk's quick test agrees with the margin itself, at every margin
+/// (the quick pass below 0, the bisection above), over a dense sphere and
+/// a set with a sliver (rotors 1 and 2 out) as well as one rotor out.
+#[test]
+fn the_walks_quick_margin_test_is_the_margin() {
+    let v = Vehicle::paper_default();
+    for failed_rotors in [vec![5], vec![0, 1]] {
+        let failed: [bool; 8] = std::array::from_fn(|i| failed_rotors.contains(&i));
+        let set = FeasibleSet::new(&v, &failed).unwrap();
+        for d in sphere(2000) {
+            let m = set.margin(&d);
+            for at in [-0.9, -0.3, -0.05, -1e-3, 0.0, 0.05, 0.2] {
+                assert_eq!(set.has_margin(&d, at), m >= at, "{d:?} {at}: margin {m}");
+            }
+        }
+    }
+}

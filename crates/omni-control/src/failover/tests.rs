@@ -104,7 +104,8 @@ fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
     let down = f.clamp(&level, &s.touchdown(), 0.0, &mut log);
     let (tilt, tilt_down) = (held.angle_to(&level), down.angle_to(&level));
     assert!(tilt > 0.02 && tilt_down < 0.5 * tilt, "{tilt} {tilt_down}");
-    // A target level cannot hover at: the nearest with the touchdown's margin.
+    // Targets that cannot hover with the touchdown's margin: what the
+    // touchdown holds instead has it (each turn starts from the last).
     let set = FeasibleSet::new(&v, &failed).unwrap();
     let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
     let outside: Vec<_> = (0..12)
@@ -237,11 +238,13 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
             let set = f.set.clone().unwrap();
             let hold = UnitQuaternion::from_euler_angles(f64::from(roll).to_radians(), 0.0, 0.0);
             let held = f.clamp(&hold, &s, 0.0, &mut log);
-            let nearest = f.clamp(&level, &s, 0.0, &mut log);
-            f.clamp(&hold, &s, 0.0, &mut log);
             let down = f.clamp(&level, &s.descent(), 0.0, &mut log);
             let (a, b, c) = (up(&held), up(&down), up(&level));
             let what = format!("{pair:?} roll {roll}: {down:?} from {held:?}");
+            if set.path_keeps(&a, &c, s.margin, s.band_clear) {
+                assert_eq!(down, level, "{what}: level is on the way");
+                continue;
+            }
             assert!(set.path_keeps(&a, &b, s.margin, s.band_clear), "{what}");
             // A pure tilt from the attitude held: no turn about the vertical
             // (the level target's heading is not turned to).
@@ -249,7 +252,7 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
                 (held.angle_to(&down) - a.angle(&b)).abs() < 1e-6,
                 "{what}: yawed"
             );
-            let n = up(&nearest);
+            let n = set.nearest_clear(&c, s.target, s.band_clear).unwrap();
             if set.path_keeps(&a, &n, s.margin, s.band_clear) {
                 assert!(b.angle(&n) < 1e-6, "{what}: not the nearest");
             } else {
