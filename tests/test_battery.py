@@ -38,7 +38,10 @@ def test_a_battery_drained_in_a_mission_warns_returns_and_lands_at_px4s_threshol
     levels = [t.split(":")[0] for t in said if t.startswith("battery")]
     assert levels == ["battery low", "battery critical", "battery emergency"], said
     # Each told as the pack crossed its threshold: the BATTERY_STATUS
-    # before and after the text bracket it (and name its charge state).
+    # before and after the text bracket it, and their charge states do:
+    # less severe before, at least this one after (BATTERY_STATUS comes at
+    # 1 Hz and the pack drains from 7 % to 5 % in 0.6 s, so the one after
+    # "battery critical" may already say emergency).
     log = sitl.log
     for (name, thr, state) in zip(levels, thresholds, (MAV.MAV_BATTERY_CHARGE_STATE_LOW,
                                                        MAV.MAV_BATTERY_CHARGE_STATE_CRITICAL,
@@ -48,7 +51,8 @@ def test_a_battery_drained_in_a_mission_warns_returns_and_lands_at_px4s_threshol
         after = next(m for _, m in log[i:] if m.get_type() == "BATTERY_STATUS")
         assert before.battery_remaining >= round(thr * 100) - 1 and after.battery_remaining <= round(thr * 100), (
             name, before.battery_remaining, after.battery_remaining)
-        assert after.charge_state == state, (name, after.charge_state)
+        assert before.charge_state < state <= after.charge_state, (
+            name, before.charge_state, after.charge_state)
     flown = [m for _, m, _ in sitl.heartbeats()]
     changes = [m for a, m in zip(["MISSION"] + flown, flown) if m != a]
     assert [m for m in changes if m in ("RTL", "LAND")] == modes, changes
