@@ -322,9 +322,10 @@ impl Failover {
         let held = now.copied().or(self.last.map(|(_, to, _)| to));
         let along = held.filter(|_| s.choice == AttitudeChoice::Along);
         // What is turned to the chosen up direction: the target, or, along
-        // a landing's turn, the attitude held (the target's heading, AUTO.
-        // LAND's level at the heading, is not turned to: rotors 4+6 out at
-        // roll 134 yawed 90 degrees on it and sank 2 m).
+        // a landing's turn, the attitude reference (else the one last held;
+        // the target's heading, AUTO.LAND's level at the estimate's, is not
+        // turned to: rotors 4+6 out at roll 134 yawed 90 degrees on it and
+        // sank 2 m).
         let (base, to_up) = if let Some(h) = along {
             let from = h.inverse_transform_vector(&-Vector3::z());
             if set.path_keeps(&from, &up, s.margin, clear) {
