@@ -417,9 +417,7 @@ impl<const N: usize> FlightController<N> {
             Rotation::Hold => t.rotation = Rotation::Attitude(self.att_ref.attitude),
             Rotation::Attitude(q) => {
                 let now = Some(&self.att_ref.attitude);
-                let q = self
-                    .failover
-                    .clamp_from(&q, now, &fs, self.t, &mut self.log);
+                let q = self.failover.clamp(&q, now, &fs, self.t, &mut self.log);
                 self.att_ref.to_attitude(&q, att, dt)
             }
             Rotation::Rates(w) => self.att_ref.to_rates(&w, att, dt),
@@ -427,7 +425,7 @@ impl<const N: usize> FlightController<N> {
                 let now = Some(&self.att_ref.attitude);
                 let q = self
                     .failover
-                    .clamp_from(&attitude, now, &fs, self.t, &mut self.log);
+                    .clamp(&attitude, now, &fs, self.t, &mut self.log);
                 // A clamped attitude does not turn as asked: no feed-forward.
                 let ff = if q == attitude {
                     rates

@@ -81,7 +81,7 @@ impl FailoverSettings {
     /// descent's, with [`TOUCHDOWN_MARGIN`] for FD_ATT_MARGIN and
     /// FD_ATT_TARGET and every working rotor kept off zero thrust (a band
     /// clearance of 0 N where the set judges it): the attitude nearest
-    /// level that the turn from the one held reaches with that margin (a
+    /// level that the turn from the attitude reference reaches with that margin (a
     /// tilt tips the vehicle over its contact point, a small margin lasts
     /// the seconds left).
     pub fn touchdown(self) -> FailoverSettings {
@@ -280,18 +280,6 @@ impl Failover {
         self.set.is_some()
     }
 
-    /// [`Failover::clamp_from`] with no attitude reference: a landing's
-    /// turn starts from the attitude last held.
-    pub fn clamp(
-        &mut self,
-        q: &UnitQuaternion<f64>,
-        s: &FailoverSettings,
-        t: f64,
-        log: &mut Log,
-    ) -> UnitQuaternion<f64> {
-        self.clamp_from(q, None, s, t, log)
-    }
-
     /// The attitude to hold for a target `q` (body FRD to NED): `q` when
     /// the working rotors hover there with the margin, else `q` turned
     /// (least rotation of its up direction) to the chosen attitude with it;
@@ -301,7 +289,7 @@ impl Failover {
     /// last held: `q` if the turn there keeps the margin, else `now`
     /// tilted (no turn about the vertical: `q`'s heading is not taken) to
     /// the up direction chosen.
-    pub fn clamp_from(
+    pub fn clamp(
         &mut self,
         q: &UnitQuaternion<f64>,
         now: Option<&UnitQuaternion<f64>>,
@@ -360,33 +348,37 @@ impl Failover {
                 .or_else(|| set.nearest(&up, s.target));
             (*q, u)
         };
-        let to = match to_up {
-            None => *q,
-            Some(u) => {
-                let to = base * turn_between(&u, &base.inverse_transform_vector(&-Vector3::z()));
-                if to.angle_to(q) < 1e-9 {
-                    self.last = Some((*q, *q, set.margin(&up)));
-                    return *q;
-                }
-                if self.told.is_none_or(|at| t - at >= CLAMP_TEXT_EVERY) {
-                    self.told = Some(t);
-                    let (r, p, y) = to.euler_angles();
-                    log.say(
-                        true,
-                        format!(
-                            "holding roll {:.0} pitch {:.0} yaw {:.0} instead",
-                            r.to_degrees(),
-                            p.to_degrees(),
-                            y.to_degrees()
-                        ),
-                    );
-                }
-                to
-            }
-        };
-        let margin = set.margin(&to.inverse_transform_vector(&-Vector3::z()));
+        let to = to_up
+            .map(|u| base * turn_between(&u, &base.inverse_transform_vector(&-Vector3::z())))
+            .filter(|to| to.angle_to(q) >= 1e-9);
+        let margin = to.map_or(set.margin(&up), |to| {
+            set.margin(&to.inverse_transform_vector(&-Vector3::z()))
+        });
+        if let Some(to) = &to {
+            self.tell(to, t, log);
+        }
+        let to = to.unwrap_or(*q);
         self.last = Some((*q, to, margin));
         to
+    }
+
+    /// Tells the attitude held instead of the target, at most once every
+    /// [`CLAMP_TEXT_EVERY`] s.
+    fn tell(&mut self, to: &UnitQuaternion<f64>, t: f64, log: &mut Log) {
+        if self.told.is_some_and(|at| t - at < CLAMP_TEXT_EVERY) {
+            return;
+        }
+        self.told = Some(t);
+        let (r, p, y) = to.euler_angles();
+        log.say(
+            true,
+            format!(
+                "holding roll {:.0} pitch {:.0} yaw {:.0} instead",
+                r.to_degrees(),
+                p.to_degrees(),
+                y.to_degrees()
+            ),
+        );
     }
 
     /// The largest acceleration a position reference may ask while rotors

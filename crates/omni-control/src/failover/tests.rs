@@ -26,7 +26,7 @@ fn the_reference_accelerates_with_a_share_of_the_held_attitudes_margin() {
     let set = FeasibleSet::new(&v, &failed).unwrap();
     for roll in [0.0, 0.8, 1.6, 2.4] {
         let q = UnitQuaternion::from_euler_angles(roll, 0.3, 0.0);
-        let to = f.clamp(&q, &s, 0.0, &mut log);
+        let to = f.clamp(&q, None, &s, 0.0, &mut log);
         let m = set.margin(&to.inverse_transform_vector(&-Vector3::z()));
         let want = (m * omni_model::GRAVITY * 0.5).max(ACCEL_FLOOR);
         let got = f.accel_limit(&s).unwrap();
@@ -62,7 +62,7 @@ fn a_level_hover_with_a_rotor_out_is_tilted_clear_of_the_band() {
         };
         let (mut f, mut log) = (Failover::default(), Log::default());
         f.failed(&v, &failed, &judged, &mut log);
-        let to = f.clamp(&level, &judged, 0.0, &mut log);
+        let to = f.clamp(&level, None, &judged, 0.0, &mut log);
         // Level leaves a working rotor at zero thrust whatever the
         // null space does: a few degrees away it is clear.
         let edges = Band::new(&v, 1.5).edges();
@@ -81,7 +81,11 @@ fn a_level_hover_with_a_rotor_out_is_tilted_clear_of_the_band() {
         };
         let (mut f, mut log) = (Failover::default(), Log::default());
         f.failed(&v, &failed, &off, &mut log);
-        assert_eq!(f.clamp(&level, &off, 0.0, &mut log), level, "rotor {rotor}");
+        assert_eq!(
+            f.clamp(&level, None, &off, 0.0, &mut log),
+            level,
+            "rotor {rotor}"
+        );
     }
 }
 
@@ -100,8 +104,8 @@ fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
     let failed: [bool; 8] = std::array::from_fn(|i| i == 1);
     f.failed(&v, &failed, &s, &mut log);
     let level = UnitQuaternion::identity();
-    let held = f.clamp(&level, &s, 0.0, &mut log);
-    let down = f.clamp(&level, &s.touchdown(), 0.0, &mut log);
+    let held = f.clamp(&level, None, &s, 0.0, &mut log);
+    let down = f.clamp(&level, None, &s.touchdown(), 0.0, &mut log);
     let (tilt, tilt_down) = (held.angle_to(&level), down.angle_to(&level));
     assert!(tilt > 0.02 && tilt_down < 0.5 * tilt, "{tilt} {tilt_down}");
     // Targets that cannot hover with the touchdown's margin: what the
@@ -114,15 +118,15 @@ fn a_landing_levels_as_far_as_hover_allows_before_touchdown() {
         .collect();
     assert!(!outside.is_empty());
     for q in outside {
-        let to = f.clamp(&q, &s.touchdown(), 0.0, &mut log);
+        let to = f.clamp(&q, None, &s.touchdown(), 0.0, &mut log);
         assert!(set.margin(&up(&to)) >= 0.02 - 1e-9, "{q:?}");
     }
     // The cache follows the settings: level under both, in turn (a
     // landing's turn starts from the attitude held: held first).
-    assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
-    assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
-    assert_eq!(f.clamp(&level, &s, 0.0, &mut log), held);
-    assert_eq!(f.clamp(&level, &s.touchdown(), 0.0, &mut log), down);
+    assert_eq!(f.clamp(&level, None, &s, 0.0, &mut log), held);
+    assert_eq!(f.clamp(&level, None, &s.touchdown(), 0.0, &mut log), down);
+    assert_eq!(f.clamp(&level, None, &s, 0.0, &mut log), held);
+    assert_eq!(f.clamp(&level, None, &s.touchdown(), 0.0, &mut log), down);
 }
 
 #[test]
@@ -130,7 +134,11 @@ fn targets_without_the_margin_are_turned_into_the_set_and_told_once_a_second() {
     let v = Vehicle::paper_default();
     let (mut f, mut log, s) = (Failover::default(), Log::default(), settings());
     let q = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3);
-    assert_eq!(f.clamp(&q, &s, 0.0, &mut log), q, "no failure: no clamp");
+    assert_eq!(
+        f.clamp(&q, None, &s, 0.0, &mut log),
+        q,
+        "no failure: no clamp"
+    );
     let failed: [bool; 8] = std::array::from_fn(|i| i == 1);
     assert_eq!(f.failed(&v, &failed, &s, &mut log), Degraded::Continue);
     assert!(f.active());
@@ -144,7 +152,7 @@ fn targets_without_the_margin_are_turned_into_the_set_and_told_once_a_second() {
     let mut turned = 0;
     for (k, roll) in (0..180).step_by(15).enumerate() {
         let q = UnitQuaternion::from_euler_angles(f64::from(roll).to_radians(), 0.4, 0.3);
-        let to = f.clamp(&q, &s, k as f64 * 0.1, &mut log);
+        let to = f.clamp(&q, None, &s, k as f64 * 0.1, &mut log);
         let m = set.margin(&to.inverse_transform_vector(&-Vector3::z()));
         assert!(m >= 0.1 - 1e-9, "roll {roll}: margin {m}");
         if to != q {
@@ -189,16 +197,24 @@ fn a_sagging_supply_shrinks_the_set_the_clamp_holds_to() {
             full.margin(&up) >= 0.15 && capped.margin(&up) < 0.1
         })
         .expect("an attitude the sag takes away");
-    assert_eq!(f.clamp(&q, &s, 0.0, &mut log), q, "kept at full supply");
+    assert_eq!(
+        f.clamp(&q, None, &s, 0.0, &mut log),
+        q,
+        "kept at full supply"
+    );
     f.set_supply(0.85);
-    let to = f.clamp(&q, &s, 0.0, &mut log);
+    let to = f.clamp(&q, None, &s, 0.0, &mut log);
     assert_ne!(to, q, "turned under the cap");
     // The target margin, or the best there is under the cap (0.07 here).
     let m = capped.margin(&to.inverse_transform_vector(&-Vector3::z()));
     let want = capped.best().1.min(0.1);
     assert!(m >= want - 1e-9, "{m} < {want}");
     f.set_supply(1.0);
-    assert_eq!(f.clamp(&q, &s, 0.0, &mut log), q, "the full set again");
+    assert_eq!(
+        f.clamp(&q, None, &s, 0.0, &mut log),
+        q,
+        "the full set again"
+    );
 }
 
 #[test]
@@ -237,8 +253,8 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
             f.failed(&v, &failed, &s, &mut log);
             let set = f.set.clone().unwrap();
             let hold = UnitQuaternion::from_euler_angles(f64::from(roll).to_radians(), 0.0, 0.0);
-            let held = f.clamp(&hold, &s, 0.0, &mut log);
-            let down = f.clamp(&level, &s.descent(), 0.0, &mut log);
+            let held = f.clamp(&hold, None, &s, 0.0, &mut log);
+            let down = f.clamp(&level, None, &s.descent(), 0.0, &mut log);
             let (a, b, c) = (up(&held), up(&down), up(&level));
             let what = format!("{pair:?} roll {roll}: {down:?} from {held:?}");
             if set.path_keeps(&a, &c, s.margin, s.band_clear) {
@@ -288,6 +304,6 @@ fn no_turn_for_the_band_crosses_attitudes_that_do_not_hover() {
         assert!(set.margin(&up) >= s.margin && !set.clear(&up, s.band_clear));
         let clear = set.nearest_clear(&up, s.target, s.band_clear).unwrap();
         assert!(!set.path_keeps(&up, &clear, 0.0, f64::NEG_INFINITY));
-        assert_eq!(f.clamp(&level, &s, 0.0, &mut log), level, "{pair:?}");
+        assert_eq!(f.clamp(&level, None, &s, 0.0, &mut log), level, "{pair:?}");
     }
 }
