@@ -1,5 +1,5 @@
 //! One failure case traced every 0.1 s: roll, pitch, rotor (1-based; two
-//! as "1,3" for a double failure, traced to 30 s), [ideal].
+//! as "1,3" for a double failure, traced to 30 s), [ideal] [speeds].
 //!   cargo run --release -p firmware-sim --example failure_trace 45 0 6
 
 use firmware_sim::sweep::take_off;
@@ -17,6 +17,7 @@ fn main() {
             .filter_map(|r| r.parse::<usize>().ok())
             .collect()
     });
+    let speeds = a.iter().any(|s| s == "speeds");
     let end = if rotors.len() > 1 { 30_000 } else { 17_000 };
     let mut v = Vehicle::paper_default();
     if a.iter().any(|s| s == "ideal") {
@@ -52,6 +53,12 @@ fn main() {
                 rr.to_degrees(), rp.to_degrees(), ry.to_degrees(), s.rates.norm(), out.saturated, -dw.z, -fw.z, torque,
                 (out.demand - out.achieved).iter().map(|x| (x * 10.0).round() / 10.0).collect::<Vec<_>>()
             );
+            if speeds {
+                println!(
+                    "       speeds {:?}",
+                    out.speeds.iter().map(|x| x.round()).collect::<Vec<_>>()
+                );
+            }
         }
     }
 }

@@ -8,6 +8,8 @@
 //!
 //!   cargo run --release --example hold_trace -- 150 -50 0
 //!   VEHICLE=crates/omni-model/vehicles/skewed-octorotor.toml NOISY=1 cargo run ...
+//!   PARAMS=CA_BAND_TARGET=2,ATT_KD=30 cargo run ...   (parameters by name)
+//!   EVERY=1 cargo run ...   (print every tick; default every 20)
 
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::params::Params;
@@ -28,8 +30,17 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
         Err(_) => SensorConfig::default(),
     };
     let start = State::resting(v);
-    let mut tick = Tick::new(v, PlantConfig::default(), start, sensors, Params::default())
-        .map_err(|e| e.to_string())?;
+    let mut params = Params::default();
+    for pair in std::env::var("PARAMS").unwrap_or_default().split(',') {
+        if let Some((name, value)) = pair.split_once('=') {
+            let value: f64 = value.parse().map_err(|e| format!("{pair}: {e}"))?;
+            params
+                .set_named(name, value)
+                .map_err(|e| format!("{pair}: {e:?}"))?;
+        }
+    }
+    let mut tick =
+        Tick::new(v, PlantConfig::default(), start, sensors, params).map_err(|e| e.to_string())?;
     tick.controller_mut().command(Command::Arm { force: false });
     tick.controller_mut().command(Command::Takeoff {
         altitude: Some(3.0),
@@ -40,6 +51,10 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
     let home = tick.controller().home();
     let target = Vector3::new(home.x, home.y, home.z - 3.0);
     let mut last = [0.0; N];
+    let every: usize = std::env::var("EVERY")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
     for (k, q) in holds
         .iter()
         .flat_map(|q| std::iter::repeat_n(q, 4000))
@@ -54,10 +69,10 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
         tick.step(None);
         let (fc, st) = (tick.controller(), tick.plant().state());
         let sides = *fc.allocator().band().signs();
-        if k % 20 == 0 || sides != last {
+        if k % every == 0 || sides != last {
             let o = fc.output();
             println!(
-                "{:6.3} off {:6.3} ang {:6.2} rate {:.3} sides {:?} reversing {:?} demand {:?} thrust {:?}",
+                "{:6.3} off {:6.3} ang {:6.2} rate {:.3} sides {:?} reversing {:?} demand {:?} thrust {:?} sat {}",
                 k as f64 * 1e-3,
                 (st.position - target).norm(),
                 st.attitude.angle_to(q).to_degrees(),
@@ -65,7 +80,8 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
                 sides.map(|x| x as i8),
                 fc.reversing().map(u8::from),
                 rounded(o.demand.iter().copied(), 1000.0),
-                rounded(v.thrusts_for_speeds(&o.speeds).iter().copied(), 100.0),
+                rounded(v.thrusts_for_speeds(&o.speeds).iter().copied(), 1000.0),
+                o.saturated,
             );
             last = sides;
         }

@@ -148,6 +148,13 @@ pub struct GridCounts {
     pub still: usize,
     /// Sunk to the ground (more than 2.9 m below the 3 m hold).
     pub ground: usize,
+    /// Sunk 0.5 m or more below the held altitude at some point.
+    pub sank: usize,
+    /// Drifted 0.5 m or more horizontally at some point.
+    pub drifted: usize,
+    /// Not still from [`STILL_AFTER_S`] s on (a rate of 0.01 rad/s, or
+    /// 5 cm from the held position, or no longer flying).
+    pub restless: usize,
     /// Still cases that ended more than 2 degrees from their command
     /// without a STATUSTEXT saying where they turned to.
     pub untold: usize,
@@ -171,6 +178,9 @@ pub fn failure_grid<const N: usize>(v: &Vehicle<N>, step: f64) -> GridCounts {
             c.cases += 1;
             c.deepest = c.deepest.max(j.sank);
             c.ground += usize::from(j.sank > 2.9);
+            c.sank += usize::from(j.sank >= 0.5);
+            c.drifted += usize::from(j.horizontal >= 0.5);
+            c.restless += usize::from(!j.flying || j.late_rate >= 0.01 || j.late_offset >= 0.05);
             let still = j.still_in_place();
             c.still += usize::from(still);
             let told = j.said.iter().any(|s| s.contains("instead"));

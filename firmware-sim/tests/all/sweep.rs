@@ -53,7 +53,8 @@ fn shipped() -> Vec<(String, VehicleFile)> {
 /// 0.55 rad/s with rotors sitting at their band's edge (0 reversals).
 /// (Roll 180, pitch 15, where rotors flipped back and forth, is still since
 /// a large shortfall changes sides within the dwell: omni-alloc's
-/// `Hysteresis::urgent`.)
+/// `Hysteresis::urgent`.) Their cause is the rotors' inertia:
+/// [`the_known_holds_are_still_without_the_rotors_inertia`].
 const KNOWN: &[(&str, [i32; 3], &str)] = &[
     ("skewed-octorotor", [150, -50, 0], "ideal"),
     ("skewed-octorotor", [45, 30, 0], "noisy"),
@@ -74,6 +75,51 @@ const KNOWN: &[(&str, [i32; 3], &str)] = &[
         "after a push [0.0, 0.0, -5.0] N",
     ),
 ];
+
+/// The hold a [`KNOWN`] entry names (its attitude and case).
+fn known_hold(rpy: [i32; 3], what: &str) -> Hold {
+    let rad = |d: i32| f64::from(d).to_radians();
+    let push = what.strip_prefix("after a push [").map(|rest| {
+        let xyz: Vec<f64> = rest
+            .trim_end_matches("] N")
+            .split(", ")
+            .map(|x| x.parse().unwrap_or_else(|e| panic!("{what}: {e}")))
+            .collect();
+        Vector3::new(xyz[0], xyz[1], xyz[2])
+    });
+    Hold {
+        attitude: UnitQuaternion::from_euler_angles(rad(rpy[0]), rad(rpy[1]), rad(rpy[2])),
+        noisy: what == "noisy",
+        push,
+    }
+}
+
+/// What keeps every [`KNOWN`] hold from being still is the rotors' own
+/// inertia: with `rotor_inertia = 0` each of them is still (steady with
+/// noise). Rotors pinned at their band's edge leave the other six to give
+/// a torque alone, with speed swings of hundreds of rad/s per 0.1 N m, and
+/// the reaction torque of those swings (I_r dn/dt) is as large as the
+/// torque asked for on this light vehicle. (A feed-forward of the reaction
+/// from the drives' model, one tick late, did not cure it: see
+/// ARCHITECTURE.md, known gaps.) The day the allocation avoids those
+/// regimes, KNOWN empties; until then this says where the cause is.
+#[test]
+fn the_known_holds_are_still_without_the_rotors_inertia() {
+    let (_, file) = shipped()
+        .into_iter()
+        .find(|(n, _)| n == "skewed-octorotor")
+        .expect("shipped");
+    let v: Vehicle<8> = file.vehicle().unwrap_or_else(|e| panic!("{e}"));
+    let mut spec = v.spec().clone();
+    spec.rotor_inertia = 0.0;
+    let v = Vehicle::<8>::new(spec).unwrap_or_else(|e| panic!("{e}"));
+    for (_, rpy, what) in KNOWN {
+        let h = known_hold(*rpy, what);
+        let j = sweep::fly(&v, &h);
+        let ok = if h.noisy { steady(&j) } else { still(&j) };
+        assert!(ok, "{}", describe(&h.attitude, what, &j));
+    }
+}
 
 /// The key of a hold in [`KNOWN`].
 fn key(q: &UnitQuaternion<f64>, what: &str) -> ([i32; 3], String) {
