@@ -1,6 +1,7 @@
 //! One failure case traced every 0.1 s: roll, pitch, rotor (1-based; two
 //! as "1,3" for a double failure, traced to 30 s), [ideal] [speeds].
 //!   cargo run --release -p firmware-sim --example failure_trace 45 0 6
+//!   VEHICLE=crates/omni-model/vehicles/skewed-octorotor.toml cargo run ...
 
 use firmware_sim::sweep::take_off;
 use nalgebra::UnitQuaternion;
@@ -19,7 +20,12 @@ fn main() {
     });
     let speeds = a.iter().any(|s| s == "speeds");
     let end = if rotors.len() > 1 { 30_000 } else { 17_000 };
-    let mut v = Vehicle::paper_default();
+    let mut v = match std::env::var("VEHICLE") {
+        Ok(p) => omni_model::VehicleFile::read(std::path::Path::new(&p))
+            .and_then(|f| f.vehicle::<8>())
+            .expect("an 8-rotor vehicle file"),
+        Err(_) => Vehicle::paper_default(),
+    };
     if a.iter().any(|s| s == "ideal") {
         let mut spec = v.spec().clone();
         spec.esc.band = 0.0;
@@ -57,6 +63,10 @@ fn main() {
                 println!(
                     "       speeds {:?}",
                     out.speeds.iter().map(|x| x.round()).collect::<Vec<_>>()
+                );
+                println!(
+                    "       actual {:?}",
+                    s.rotor_speeds.iter().map(|x| x.round()).collect::<Vec<_>>()
                 );
             }
         }

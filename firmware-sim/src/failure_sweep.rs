@@ -162,10 +162,14 @@ pub struct GridCounts {
     pub deepest: f64,
 }
 
+/// One case of a grid: the attitude held, the rotor failed (0-based) and
+/// what it gave.
+pub type GridCase = (UnitQuaternion<f64>, usize, FailureJudged);
+
 /// Every single rotor failure at every attitude of `sweep::grid(step)`
-/// (roll 0..180, pitch -75..75), noise off, default parameters.
-pub fn failure_grid<const N: usize>(v: &Vehicle<N>, step: f64) -> GridCounts {
-    let mut c = GridCounts::default();
+/// (roll 0..180, pitch -75..75), noise off, with these parameters.
+pub fn failure_cases<const N: usize>(v: &Vehicle<N>, step: f64, params: &Params) -> Vec<GridCase> {
+    let mut out = Vec::new();
     for q in crate::sweep::grid(step) {
         for i in 0..N {
             let failed: [bool; N] = std::array::from_fn(|k| k == i);
@@ -174,20 +178,33 @@ pub fn failure_grid<const N: usize>(v: &Vehicle<N>, step: f64) -> GridCounts {
                 noisy: false,
                 failed,
             };
-            let j = fly_failure(v, &h);
-            c.cases += 1;
-            c.deepest = c.deepest.max(j.sank);
-            c.ground += usize::from(j.sank > 2.9);
-            c.sank += usize::from(j.sank >= 0.5);
-            c.drifted += usize::from(j.horizontal >= 0.5);
-            c.restless += usize::from(!j.flying || j.late_rate >= 0.01 || j.late_offset >= 0.05);
-            let still = j.still_in_place();
-            c.still += usize::from(still);
-            let told = j.said.iter().any(|s| s.contains("instead"));
-            c.untold += usize::from(still && j.turned > 2.0 && !told);
+            out.push((q, i, fly_failure_with(v, &h, params.clone())));
         }
     }
+    out
+}
+
+/// What the cases of a grid gave, counted.
+pub fn grid_counts(cases: &[GridCase]) -> GridCounts {
+    let mut c = GridCounts::default();
+    for (_, _, j) in cases {
+        c.cases += 1;
+        c.deepest = c.deepest.max(j.sank);
+        c.ground += usize::from(j.sank > 2.9);
+        c.sank += usize::from(j.sank >= 0.5);
+        c.drifted += usize::from(j.horizontal >= 0.5);
+        c.restless += usize::from(!j.flying || j.late_rate >= 0.01 || j.late_offset >= 0.05);
+        let still = j.still_in_place();
+        c.still += usize::from(still);
+        let told = j.said.iter().any(|s| s.contains("instead"));
+        c.untold += usize::from(still && j.turned > 2.0 && !told);
+    }
     c
+}
+
+/// [`failure_cases`] with default parameters, counted.
+pub fn failure_grid<const N: usize>(v: &Vehicle<N>, step: f64) -> GridCounts {
+    grid_counts(&failure_cases(v, step, &Params::default()))
 }
 
 /// Whether some attitude of the vehicle with these rotors failed hovers
