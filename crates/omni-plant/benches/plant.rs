@@ -1,5 +1,7 @@
 //! Cost of one plant step and of one simulated second (1000 steps at 1 ms)
-//! for the paper vehicle hovering on its pseudo-inverse rotor speeds.
+//! for the paper vehicle hovering on its pseudo-inverse rotor speeds, and
+//! of a step with the accelerometer's specific force read after it (as
+//! each closed-loop tick does).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
@@ -20,6 +22,13 @@ fn hovering() -> (Plant, omni_model::RotorVector) {
 fn bench(c: &mut Criterion) {
     let (mut plant, speeds) = hovering();
     c.bench_function("plant_step", |b| b.iter(|| plant.step(black_box(&speeds))));
+    let (mut plant, speeds) = hovering();
+    c.bench_function("plant_step_and_specific_force", |b| {
+        b.iter(|| {
+            plant.step(black_box(&speeds));
+            black_box(plant.specific_force())
+        })
+    });
     let (mut plant, speeds) = hovering();
     c.bench_function("plant_1s_flight", |b| {
         b.iter(|| {

@@ -177,6 +177,10 @@ pub struct Plant<const N: usize = 8> {
     air: Vector3<f64>,
     /// 1/2 rho C_D A per body axis, N s^2/m^2 (None: no airframe drag).
     drag: Option<Vector3<f64>>,
+    /// The rotors' force and torque (body FRD, N and N m) at the last
+    /// step's end, and the speeds they are for (rad/s): the next step's
+    /// start, when its speeds are those.
+    end: Option<(RotorVector<N>, Vector3<f64>, Vector3<f64>)>,
 }
 
 impl<const N: usize> Plant<N> {
@@ -224,6 +228,7 @@ impl<const N: usize> Plant<N> {
             supply: 1.0,
             external: ExternalWrench::default(),
             aero,
+            end: None,
         })
     }
 
@@ -298,7 +303,7 @@ impl<const N: usize> Plant<N> {
     /// Body wrench the rotors produce at the current speeds (thrust and drag
     /// torque, not the reaction torque of accelerating rotors), body FRD.
     pub fn rotor_wrench(&self) -> Wrench {
-        let (f, t) = self.rotor_forces(&self.state.rotor_speeds);
+        let (f, t) = self.forces_now(&self.state.rotor_speeds);
         Wrench::new(f.x, f.y, f.z, t.x, t.y, t.z)
     }
 
@@ -315,7 +320,7 @@ impl<const N: usize> Plant<N> {
                 .attitude
                 .inverse_transform_vector(&(Vector3::new(0.0, 0.0, -self.config.gravity) + stop));
         }
-        let (f, _) = self.rotor_forces(&s.rotor_speeds);
+        let (f, _) = self.forces_now(&s.rotor_speeds);
         let ext = &self.external;
         let drag = self.airframe_drag(&s.attitude, &s.velocity);
         (f + ext.force_body + drag + s.attitude.inverse_transform_vector(&ext.force_world))
@@ -373,10 +378,15 @@ impl<const N: usize> Plant<N> {
         let (half, full) = self.lag;
         let n_half = cmd + (n0 - cmd) * half;
         let n1 = cmd + (n0 - cmd) * full;
+        // The start's force and torque are the last step's end's (the
+        // same speeds, the same numbers: one evaluation fewer a step).
+        let start = self.forces_now(&n0);
+        let end = self.rotor_forces(&n1);
+        self.end = Some((n1, end.0, end.1));
         let (r0, r_half, r1) = (
-            self.rotor_terms(&n0, &cmd),
-            self.rotor_terms(&n_half, &cmd),
-            self.rotor_terms(&n1, &cmd),
+            self.rotor_terms(start, &n0, &cmd),
+            self.rotor_terms(self.rotor_forces(&n_half), &n_half, &cmd),
+            self.rotor_terms(end, &n1, &cmd),
         );
         let x0 = self.state.pack();
         let k1 = self.derivative(&x0, &r0);
@@ -399,7 +409,7 @@ impl<const N: usize> Plant<N> {
         let floor = -self.vehicle.spec().contact_height;
         if self.on_ground {
             let s = &self.state;
-            let (f_rotor, _) = self.rotor_forces(&s.rotor_speeds);
+            let (f_rotor, _) = self.forces_now(&s.rotor_speeds);
             let down =
                 (s.attitude * (f_rotor + self.external.force_body) + self.external.force_world).z
                     + self.vehicle.mass() * self.config.gravity;
@@ -421,6 +431,15 @@ impl<const N: usize> Plant<N> {
         }
     }
 
+    /// [`Plant::rotor_forces`] at `n`: the last step's end's when `n` are
+    /// its speeds (the same numbers, not found again).
+    fn forces_now(&self, n: &RotorVector<N>) -> (Vector3<f64>, Vector3<f64>) {
+        match self.end {
+            Some((at, f, t)) if at == *n => (f, t),
+            _ => self.rotor_forces(n),
+        }
+    }
+
     /// Rotor force and torque (thrust, its moment, drag torque), body FRD.
     fn rotor_forces(&self, speeds: &RotorVector<N>) -> (Vector3<f64>, Vector3<f64>) {
         self.aero.wrench(speeds)
@@ -431,10 +450,16 @@ impl<const N: usize> Plant<N> {
         self.aero.momentum * speeds
     }
 
-    /// The rotors' force and torque (thrust, its moment, drag torque),
-    /// momentum and its rate at speeds `n` (rad/s) driven towards `target`.
-    fn rotor_terms(&self, n: &RotorVector<N>, target: &RotorVector<N>) -> RotorTerms {
-        let (force, torque) = self.rotor_forces(n);
+    /// The rotors' terms at speeds `n` (rad/s) driven towards `target`:
+    /// `forces` (their force and torque there, [`Plant::rotor_forces`]),
+    /// their momentum and its rate.
+    fn rotor_terms(
+        &self,
+        forces: (Vector3<f64>, Vector3<f64>),
+        n: &RotorVector<N>,
+        target: &RotorVector<N>,
+    ) -> RotorTerms {
+        let (force, torque) = forces;
         let n_dot = (target - n) / self.vehicle.spec().motor_time_constant;
         RotorTerms {
             force,
@@ -488,3 +513,6 @@ struct RotorTerms {
     /// Its rate (the reaction torque of accelerating rotors), N m.
     momentum_rate: Vector3<f64>,
 }
+
+#[cfg(test)]
+mod tests;
