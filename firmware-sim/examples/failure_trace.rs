@@ -2,6 +2,7 @@
 //! as "1,3" for a double failure, traced to 30 s), [ideal] [speeds].
 //!   cargo run --release -p firmware-sim --example failure_trace 45 0 6
 //!   VEHICLE=crates/omni-model/vehicles/skewed-octorotor.toml cargo run ...
+//!   PARAMS=CA_W_FXY=10,FD_ATT_MARGIN=0.1 cargo run ...   (parameters by name)
 
 use firmware_sim::sweep::take_off;
 use nalgebra::UnitQuaternion;
@@ -33,7 +34,14 @@ fn main() {
         v = Vehicle::new(spec).expect("valid");
     }
     let q = UnitQuaternion::from_euler_angles(roll.to_radians(), pitch.to_radians(), 0.0);
-    let (mut tick, target, sp) = take_off(&v, &q, false, Params::default());
+    let mut params = Params::default();
+    for pair in std::env::var("PARAMS").unwrap_or_default().split(',') {
+        if let Some((name, value)) = pair.split_once('=') {
+            let value: f64 = value.parse().expect("a number");
+            params.set_named(name, value).expect("a parameter");
+        }
+    }
+    let (mut tick, target, sp) = take_off(&v, &q, false, params);
     for k in 0..end {
         if k == 10_000 {
             for r in rotors.iter().filter(|r| (1..=8).contains(*r)) {
