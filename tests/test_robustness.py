@@ -168,8 +168,10 @@ def test_position_targets_the_sitl_cannot_read_are_refused_once_a_second(hover):
         t0 = sitl.sim_time()
         sitl.pump(sim=3.0, send=send, rate=20.0, timeout=20)
         # What the last targets of this case were answered with is still
-        # on its way: let it arrive before the next case counts its own.
-        sitl.pump(sim=0.5, timeout=5)
+        # on its way: let it arrive before the next case counts its own
+        # (0.5 s was not always enough on a loaded host: a 'frame 1'
+        # refusal was counted with the next case).
+        sitl.pump(sim=1.5, timeout=10)
         told = [t for t in sitl.texts[start:] if "target refused" in t]
         assert told and all(why in t for t in told), (why, told)
         assert 2 <= len(told) <= 4, (why, told, sitl.sim_time() - t0)

@@ -18,6 +18,11 @@ TARGET = (0.0, 0.0, -3.25)  # 3 m above the ground (the vehicle rests at z = -0.
 def test_a_motor_failure_at_a_90_degree_roll_turns_to_an_attitude_it_can_hold(sitl):
     now, refused = sitl.param_set("SYS_FAILURE_EN", 1)
     assert refused is None and now == 1
+    # The stream is paced in wall time: COM_OF_LOSS_T 2 s keeps a loaded
+    # host's pauses from ending offboard (0.5 s is 0.1 s of wall time at
+    # --speed 5; a fresh clone's run lost offboard so).
+    now, refused = sitl.param_set("COM_OF_LOSS_T", 2.0)
+    assert refused is None and abs(now - 2.0) < 1e-6
     assert sitl.command_long(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == MAV.MAV_RESULT_ACCEPTED
     q = omnigcs.quat_from_euler(math.radians(90), 0, 0)
 
