@@ -131,11 +131,22 @@ impl FailureJudged {
     /// nor 0.5 m away horizontally, and still from [`STILL_AFTER_S`] s on
     /// (rates below 0.01 rad/s, within 5 cm).
     pub fn still_in_place(&self) -> bool {
-        self.flying
-            && self.sank < 0.5
-            && self.horizontal < 0.5
-            && self.late_rate < 0.01
-            && self.late_offset < 0.05
+        self.flying && self.kept_height() && self.kept_place() && self.settled()
+    }
+
+    /// Never 0.5 m below the held altitude.
+    pub fn kept_height(&self) -> bool {
+        self.sank < 0.5
+    }
+
+    /// Never 0.5 m away horizontally.
+    pub fn kept_place(&self) -> bool {
+        self.horizontal < 0.5
+    }
+
+    /// From [`STILL_AFTER_S`] s on, rates below 0.01 rad/s and within 5 cm.
+    pub fn settled(&self) -> bool {
+        self.late_rate < 0.01 && self.late_offset < 0.05
     }
 }
 
@@ -191,9 +202,9 @@ pub fn grid_counts(cases: &[GridCase]) -> GridCounts {
         c.cases += 1;
         c.deepest = c.deepest.max(j.sank);
         c.ground += usize::from(j.sank > 2.9);
-        c.sank += usize::from(j.sank >= 0.5);
-        c.drifted += usize::from(j.horizontal >= 0.5);
-        c.restless += usize::from(!j.flying || j.late_rate >= 0.01 || j.late_offset >= 0.05);
+        c.sank += usize::from(!j.kept_height());
+        c.drifted += usize::from(!j.kept_place());
+        c.restless += usize::from(!j.flying || !j.settled());
         let still = j.still_in_place();
         c.still += usize::from(still);
         let told = j.said.iter().any(|s| s.contains("instead"));
