@@ -8,7 +8,7 @@
 //! VEHICLE: a file name in crates/omni-model/vehicles (paper-octorotor, ...).
 //! Then every case that reached the ground, one line each.
 
-use firmware_sim::failure_sweep::{failure_cases, grid_counts};
+use firmware_sim::failure_sweep::{failure_cases, grid_counts, LOST_ATTITUDE_DEG};
 use omni_control::params::Params;
 use omni_model::{with_rotor_count, Vehicle};
 
@@ -47,8 +47,8 @@ fn run<const N: usize>(
         c.cases, c.still, c.ground, c.untold, c.deepest
     );
     println!(
-        "  not still and in place: {} sank 0.5 m or more, {} drifted 0.5 m or more, {} restless",
-        c.sank, c.drifted, c.restless
+        "  not still and in place: {} sank 0.5 m or more, {} drifted 0.5 m or more, {} restless, {} lost the attitude",
+        c.sank, c.drifted, c.restless, c.attitude_lost
     );
     for (q, i, j) in cases.iter().filter(|c| c.2.sank > 2.9) {
         let (r, p, y) = q.euler_angles();
@@ -60,6 +60,22 @@ fn run<const N: usize>(
             i + 1,
             j.horizontal,
             j.said
+        );
+    }
+    for (q, i, j) in cases
+        .iter()
+        .filter(|c| c.2.late_off_reference > LOST_ATTITUDE_DEG)
+    {
+        let (r, p, y) = q.euler_angles();
+        println!(
+            "  lost the attitude: roll {:.0} pitch {:.0} yaw {:.0}, rotor {}: {:.0} degrees off, {:.2} rad/s, sank {:.2} m",
+            r.to_degrees(),
+            p.to_degrees(),
+            y.to_degrees(),
+            i + 1,
+            j.late_off_reference,
+            j.late_rate,
+            j.sank
         );
     }
     Ok(())

@@ -166,12 +166,19 @@ pub struct GridCounts {
     /// Not still from [`STILL_AFTER_S`] s on (a rate of 0.01 rad/s, or
     /// 5 cm from the held position, or no longer flying).
     pub restless: usize,
+    /// Attitude lost: from [`STILL_AFTER_S`] s on, more than
+    /// [`LOST_ATTITUDE_DEG`] degrees from the attitude reference.
+    pub attitude_lost: usize,
     /// Still cases that ended more than 2 degrees from their command
     /// without a STATUSTEXT saying where they turned to.
     pub untold: usize,
     /// Deepest sink of any case, m.
     pub deepest: f64,
 }
+
+/// Degrees from the attitude reference, late in a case, that count as the
+/// attitude lost (the vehicle turning away, not a wobble about it).
+pub const LOST_ATTITUDE_DEG: f64 = 10.0;
 
 /// One case of a grid: the attitude held, the rotor failed (0-based) and
 /// what it gave.
@@ -205,6 +212,7 @@ pub fn grid_counts(cases: &[GridCase]) -> GridCounts {
         c.sank += usize::from(!j.kept_height());
         c.drifted += usize::from(!j.kept_place());
         c.restless += usize::from(!j.flying || !j.settled());
+        c.attitude_lost += usize::from(j.late_off_reference > LOST_ATTITUDE_DEG);
         let still = j.still_in_place();
         c.still += usize::from(still);
         let told = j.said.iter().any(|s| s.contains("instead"));

@@ -194,8 +194,9 @@ impl<const N: usize> FlightController<N> {
             return;
         }
         let gains = Gains::read(&self.params);
-        if gains.weights != self.gains.weights {
-            let _ = self.alloc.set_weights(gains.weights);
+        let failed = self.failures.failed();
+        if flown_weights(&gains, failed) != flown_weights(&self.gains, failed) {
+            let _ = self.alloc.set_weights(flown_weights(&gains, failed));
         }
         if (gains.band_margin, gains.band_target)
             != (self.gains.band_margin, self.gains.band_target)
@@ -238,6 +239,7 @@ impl<const N: usize> FlightController<N> {
     pub(crate) fn allocation_changed(&mut self) {
         let failed = *self.failures.failed();
         self.alloc.set_failed(failed);
+        let _ = self.alloc.set_weights(flown_weights(&self.gains, &failed));
         self.refresh_hover();
         let (v, s) = (&self.vehicle, &self.gains.failover);
         let degraded = self.failover.failed(v, &failed, s, &mut self.log);
@@ -475,5 +477,14 @@ impl<const N: usize> FlightController<N> {
 
     pub(crate) fn reset_pose(&mut self) {
         self.pose.reset();
+    }
+}
+
+/// The allocation weights flown with these rotors failed.
+fn flown_weights<const N: usize>(gains: &Gains, failed: &[bool; N]) -> omni_alloc::Weights {
+    if failed.iter().any(|f| *f) {
+        gains.failed_weights
+    } else {
+        gains.weights
     }
 }

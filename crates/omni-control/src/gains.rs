@@ -33,6 +33,8 @@ pub struct Gains {
     pub est: EstimatorGains,
     /// Allocation weights (fx fy fz tx ty tz).
     pub weights: Weights,
+    /// Allocation weights while rotors are failed (FD_W_TORQUE).
+    pub failed_weights: Weights,
     /// CA_BAND_MARGIN.
     pub band_margin: f64,
     /// CA_BAND_TARGET.
@@ -103,6 +105,7 @@ impl Gains {
                 velocity: p.get(EST_VEL_GAIN),
             },
             weights: weights(p),
+            failed_weights: failed_weights(p),
             band_margin: p.get(CA_BAND_MARGIN),
             band_target: p.get(CA_BAND_TARGET),
             failover: FailoverSettings {
@@ -127,4 +130,12 @@ impl Gains {
 fn weights(p: &Params) -> Weights {
     let (fxy, fz, t) = (p.get(CA_W_FXY), p.get(CA_W_FZ), p.get(CA_W_TORQUE));
     Weights::new(fxy, fxy, fz, t, t, t)
+}
+
+/// The weights while rotors are failed: CA_W_FZ on every body force axis
+/// (the vehicle turns to where its remaining rotors are strong, and its
+/// lift may then be along any), FD_W_TORQUE on the torques.
+fn failed_weights(p: &Params) -> Weights {
+    let (f, t) = (p.get(CA_W_FZ), p.get(FD_W_TORQUE));
+    Weights::new(f, f, f, t, t, t)
 }

@@ -1,10 +1,11 @@
 //! Rotor failures during attitude holds (the failure issue's measurement):
 //! take off level to 3 m, hold an attitude, a rotor fails 10 s in, the
 //! next 7 s judged in simulation time. The default vehicle, 8 attitudes x
-//! 8 rotors; the figures are floors measured on this code (53 of 64 still
-//! and in place, none on the ground; without the band clearance,
-//! FD_BAND_CLEAR 0: 35; without the feasible-attitude clamp and the
-//! torque cap: 20 and 24).
+//! 8 rotors; the figures are floors measured on this code (58 of 64 still
+//! and in place, none on the ground; 53 before the allocation's weights
+//! changed with a failure, FD_W_TORQUE; 35 before the band clearance,
+//! FD_BAND_CLEAR; 20 and 24 without the feasible-attitude clamp and the
+//! torque cap).
 
 use firmware_sim::failure_sweep::{
     failure_grid, fly_failure, FailureHold, FailureJudged, TABLE_ATTITUDES,
@@ -45,11 +46,12 @@ fn shipped<const N: usize>(name: &str) -> Vehicle<N> {
 /// stays fully actuated, judged by its criterion: floors measured on this
 /// code (the criterion is not yet met everywhere: ARCHITECTURE.md, known
 /// gaps). Every case still and turned says where it turned.
-fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize) {
+fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize, lost: usize) {
     let c = failure_grid(&shipped::<N>(name), step);
     eprintln!("{name} at {step} degrees: {c:?}");
     assert!(c.still >= still, "{name}: {c:?}");
     assert!(c.ground <= ground, "{name}: {c:?}");
+    assert!(c.attitude_lost <= lost, "{name}: {c:?}");
     assert_eq!(c.untold, 0, "{name}: {c:?}");
 }
 
@@ -57,17 +59,17 @@ fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize
 /// test of its own (they run side by side).
 #[test]
 fn single_failures_over_a_coarse_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 60.0, 71, 0);
+    grid_floor::<8>("paper-octorotor", 60.0, 82, 0, 0);
 }
 
 #[test]
 fn single_failures_over_a_coarse_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 60.0, 80, 2);
+    grid_floor::<8>("skewed-octorotor", 60.0, 89, 0, 2);
 }
 
 #[test]
 fn single_failures_over_a_coarse_grid_dodecarotor_floor() {
-    grid_floor::<12>("dodecarotor", 60.0, 144, 0);
+    grid_floor::<12>("dodecarotor", 60.0, 144, 0, 0);
 }
 
 /// The full 15-degree grid (1144, 1144 and 1716 cases, minutes each):
@@ -75,19 +77,19 @@ fn single_failures_over_a_coarse_grid_dodecarotor_floor() {
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 15.0, 872, 0);
+    grid_floor::<8>("paper-octorotor", 15.0, 1009, 0, 0);
 }
 
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 15.0, 952, 8);
+    grid_floor::<8>("skewed-octorotor", 15.0, 1052, 0, 25);
 }
 
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_dodecarotor_floor() {
-    grid_floor::<12>("dodecarotor", 15.0, 1716, 0);
+    grid_floor::<12>("dodecarotor", 15.0, 1716, 0, 0);
 }
 
 #[test]
@@ -100,11 +102,18 @@ fn single_failures_at_eight_attitudes_keep_the_vehicle() {
         .map(|c| (c.0, c.1))
         .collect();
     eprintln!("{still} of 64 still and in place; on the ground: {grounded:?}");
-    assert!(still >= 53, "{still} of 64 still and in place");
+    assert!(still >= 58, "{still} of 64 still and in place");
     assert!(grounded.is_empty(), "{grounded:?}");
-    // Measured: at most 1.68 m of sink and 3.06 m of drift (large turns).
+    // Measured: at most 1.45 m of sink and 0.78 m of drift (large turns;
+    // 1.68 and 3.06 m with the all-rotor weights, lift along body x or y
+    // weighted a tenth of body z's).
     let worst = cases.iter().map(|c| c.2.sank).fold(f64::MIN, f64::max);
-    assert!(worst < 2.0, "sank {worst} m");
+    assert!(worst < 1.5, "sank {worst} m");
+    let drift = cases
+        .iter()
+        .map(|c| c.2.horizontal)
+        .fold(f64::MIN, f64::max);
+    assert!(drift < 1.0, "drifted {drift} m");
     for (att, rotor, j) in &cases {
         // Every failure that mattered is found and told, with what the
         // rest can do (a rotor stopped where it was near zero speed is
@@ -223,31 +232,34 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     }
     assert!(cases >= 2, "{cases} cases");
     // Never lost: every failure found comes down within 20 m (measured at
-    // most 14.2 m). Before the thrust was vectored where no attitude has a
+    // most 5.4 m). Before the thrust was vectored where no attitude has a
     // margin (`Failover::thrust_axis`), rotors 6+8 level flew 133 m up
     // and 340 m away in 17 s, and 5+6 level landed 34.6 m off.
     assert!(lost.is_empty(), "{lost:#?}");
     // Not found, so not lost either: rotors 4+5 at roll 90 run near zero
     // speed there, and stopping them changes nothing (the hold goes on).
     assert!(untold.len() <= 1, "{untold:#?}");
-    // Not yet what the issue asks (every one): a floor, measured 28 of 48
-    // landed within 1 m below 1 m/s (19 before the descent turned only
+    // Not yet what the issue asks (every one): a floor, measured 31 of 48
+    // landed within 1 m below 1 m/s (28 before the allocation's weights
+    // changed with a failure, FD_W_TORQUE: 3+5 level, 2+6 and 2+7 at roll
+    // 90 now land; 19 before the descent turned only
     // where the turn keeps the margin, `FailoverSettings::descent`; 27
     // before no turn for the band's clearance crossed attitudes without
     // hover; 29 before the descent kept the heading held, which landed 4+6
     // at roll 90 but moved 3+5 level and 2+6 at roll 90 past the bounds:
     // 1.55 m, 1.04 m/s; 0.97 m, 1.83 m/s). The 16 cases of the 8 pairs
-    // that leave only a sliver of attitudes crash; 2+7 at roll 90 comes
-    // down at 1.39 m/s.
+    // that leave only a sliver of attitudes crash (1.8-6.7 m/s, at most
+    // 5.4 m off: 14.2 m before FD_W_TORQUE); all the others land.
     let good = cases - bad.len();
-    assert!(good >= 28, "{good} of {cases} good; the rest: {bad:#?}");
+    assert!(good >= 31, "{good} of {cases} good; the rest: {bad:#?}");
     // Levelled before touchdown as far as the turn keeps the margin (the
-    // last metre: FailoverSettings::touchdown): 15 of those 28 touch down
-    // within 10 degrees of level; the other 13 at 48-100 degrees, where
+    // last metre: FailoverSettings::touchdown): 16 of those 31 touch down
+    // within 10 degrees of level (15 of 28 before FD_W_TORQUE); the other
+    // 15 at 48-100 degrees, where
     // levelling would cross attitudes that do not hover (it did before,
     // 18 of 19 level, and the crossing put 8 others on the ground).
     assert!(
-        level >= 15,
+        level >= 16,
         "{level} of {good} good landings within 10 degrees of level"
     );
 }
