@@ -77,6 +77,9 @@ pub struct FlightController<const N: usize = 8> {
     /// Whether a landing is in its last metre ([`TOUCHDOWN_LEVEL_ALT`]).
     touchdown: bool,
     pub(crate) alloc: Allocator<N>,
+    /// The attitude the allocation's weights were last set for (None:
+    /// to be set again).
+    weights_for: Option<UnitQuaternion<f64>>,
     pub(crate) hover: Hover<N>,
     last: Output<N>,
     /// Rotor speeds the ESCs report, rad/s (the last reading).
@@ -119,6 +122,7 @@ impl<const N: usize> FlightController<N> {
             pose: PoseController::default(),
             touchdown: false,
             alloc,
+            weights_for: None,
             hover: hover_check,
             last: Output::idle(),
             esc_speeds: RotorVector::<N>::zeros(),
@@ -185,6 +189,8 @@ impl<const N: usize> FlightController<N> {
             .then_some(self.gains.failover.torque_max);
         let demand = demand::spare_the_torque(demand, max_torque);
         let landing = self.land.state() == LandedState::Landing;
+        let aim = self.att_ref.attitude;
+        self.follow_weights(&aim);
         self.allocate(demand::spare_the_ground(demand, &e.attitude, landing))
     }
 
@@ -194,9 +200,9 @@ impl<const N: usize> FlightController<N> {
             return;
         }
         let gains = Gains::read(&self.params);
-        let failed = self.failures.failed();
-        if flown_weights(&gains, failed) != flown_weights(&self.gains, failed) {
-            let _ = self.alloc.set_weights(flown_weights(&gains, failed));
+        if gains.weights != self.gains.weights || gains.failed_weights != self.gains.failed_weights
+        {
+            self.weights_for = None;
         }
         if (gains.band_margin, gains.band_target)
             != (self.gains.band_margin, self.gains.band_target)
@@ -239,7 +245,7 @@ impl<const N: usize> FlightController<N> {
     pub(crate) fn allocation_changed(&mut self) {
         let failed = *self.failures.failed();
         self.alloc.set_failed(failed);
-        let _ = self.alloc.set_weights(flown_weights(&self.gains, &failed));
+        self.weights_for = None;
         self.refresh_hover();
         let (v, s) = (&self.vehicle, &self.gains.failover);
         let degraded = self.failover.failed(v, &failed, s, &mut self.log);
@@ -480,11 +486,33 @@ impl<const N: usize> FlightController<N> {
     }
 }
 
-/// The allocation weights flown with these rotors failed.
-fn flown_weights<const N: usize>(gains: &Gains, failed: &[bool; N]) -> omni_alloc::Weights {
-    if failed.iter().any(|f| *f) {
-        gains.failed_weights
-    } else {
-        gains.weights
+/// The attitude change (rad) after which the failure's weights, which
+/// follow the world vertical, are set again (each setting restarts the
+/// allocator's warm start).
+const WEIGHTS_TURN: f64 = 0.05;
+
+impl<const N: usize> FlightController<N> {
+    /// The allocation's weights for the attitude now: the all-rotor ones
+    /// (CA_W_*), or while rotors are failed the failure's at this
+    /// attitude, set again after a turn of [`WEIGHTS_TURN`].
+    fn follow_weights(&mut self, attitude: &UnitQuaternion<f64>) {
+        let failed = self.failures.failed().iter().any(|f| *f);
+        let fresh = match (self.weights_for, failed) {
+            (None, _) => true,
+            (Some(_), false) => false,
+            (Some(q), true) => q.angle_to(attitude) > WEIGHTS_TURN,
+        };
+        if !fresh {
+            return;
+        }
+        let w = if failed {
+            self.gains.failed_weights.at(attitude)
+        } else {
+            self.gains.weights
+        };
+        if w != *self.alloc.weights() {
+            let _ = self.alloc.set_weights(w);
+        }
+        self.weights_for = Some(*attitude);
     }
 }

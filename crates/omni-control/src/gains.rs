@@ -1,6 +1,7 @@
 //! Everything the controller reads of its parameters every step, read once
 //! per parameter change (the registry's revision).
 
+use nalgebra::{UnitQuaternion, Vector3};
 use omni_alloc::Weights;
 
 use crate::commander::failsafe::{FailsafeAction, FailsafeLimits};
@@ -33,8 +34,8 @@ pub struct Gains {
     pub est: EstimatorGains,
     /// Allocation weights (fx fy fz tx ty tz).
     pub weights: Weights,
-    /// Allocation weights while rotors are failed (FD_W_TORQUE).
-    pub failed_weights: Weights,
+    /// Allocation weights while rotors are failed (FD_W_*).
+    pub failed_weights: FailedWeights,
     /// CA_BAND_MARGIN.
     pub band_margin: f64,
     /// CA_BAND_TARGET.
@@ -132,10 +133,78 @@ fn weights(p: &Params) -> Weights {
     Weights::new(fxy, fxy, fz, t, t, t)
 }
 
-/// The weights while rotors are failed: CA_W_FZ on every body force axis
+/// The weights while rotors are failed: the forces weighed in world axes
 /// (the vehicle turns to where its remaining rotors are strong, and its
-/// lift may then be along any), FD_W_TORQUE on the torques.
-fn failed_weights(p: &Params) -> Weights {
-    let (f, t) = (p.get(CA_W_FZ), p.get(FD_W_TORQUE));
-    Weights::new(f, f, f, t, t, t)
+/// lift may then be along any body axis).
+fn failed_weights(p: &Params) -> FailedWeights {
+    FailedWeights {
+        horizontal: p.get(FD_W_HOR),
+        up: p.get(FD_W_UP),
+        torque: p.get(FD_W_TORQUE),
+    }
+}
+
+/// The allocation's weights while rotors are failed: world-horizontal
+/// and world-vertical force (1/N^2), torque (1/(N m)^2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FailedWeights {
+    /// World-horizontal force, 1/N^2 (FD_W_HOR).
+    pub horizontal: f64,
+    /// World-vertical force, 1/N^2 (FD_W_UP).
+    pub up: f64,
+    /// Torque about every body axis, 1/(N m)^2 (FD_W_TORQUE).
+    pub torque: f64,
+}
+
+impl FailedWeights {
+    /// The body-axis weights at `attitude` (body FRD to NED): the diagonal
+    /// of R^T diag(h, h, up) R, body axis i weighted h + (up - h) z_i^2
+    /// with z the world vertical in body axes (the allocator's weights are
+    /// per body axis; the off-diagonal terms are dropped).
+    pub fn at(&self, attitude: &UnitQuaternion<f64>) -> Weights {
+        let z = attitude.inverse_transform_vector(&Vector3::z());
+        let f = |i: usize| self.horizontal + (self.up - self.horizontal) * z[i] * z[i];
+        let t = self.torque;
+        Weights::new(f(0), f(1), f(2), t, t, t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Level, the world vertical is body z; rolled 90 degrees, body y;
+    /// between, the weights share it as the squared direction cosines do.
+    #[test]
+    fn the_failure_weights_put_the_world_vertical_where_it_is_in_the_body() {
+        let w = FailedWeights {
+            horizontal: 10.0,
+            up: 20.0,
+            torque: 600.0,
+        };
+        let close = |a: Weights, b: [f64; 6]| (a - Weights::from(b)).amax() < 1e-12;
+        let q = |roll: f64, pitch: f64| {
+            UnitQuaternion::from_euler_angles(roll.to_radians(), pitch.to_radians(), 0.3)
+        };
+        assert!(close(
+            w.at(&q(0.0, 0.0)),
+            [10.0, 10.0, 20.0, 600.0, 600.0, 600.0]
+        ));
+        assert!(close(
+            w.at(&q(90.0, 0.0)),
+            [10.0, 20.0, 10.0, 600.0, 600.0, 600.0]
+        ));
+        assert!(close(
+            w.at(&q(0.0, 90.0)),
+            [20.0, 10.0, 10.0, 600.0, 600.0, 600.0]
+        ));
+        assert!(close(
+            w.at(&q(45.0, 0.0)),
+            [10.0, 15.0, 15.0, 600.0, 600.0, 600.0]
+        ));
+        for (r, p) in [(30.0, -60.0), (135.0, 20.0), (-170.0, 75.0)] {
+            let f = w.at(&q(r, p)).fixed_rows::<3>(0).sum();
+            assert!((f - 40.0).abs() < 1e-12, "the trace stays 2 h + up: {f}");
+        }
+    }
 }

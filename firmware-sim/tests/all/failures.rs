@@ -3,7 +3,7 @@
 //! next 7 s judged in simulation time. The default vehicle, 8 attitudes x
 //! 8 rotors; the figures are floors measured on this code (58 of 64 still
 //! and in place, none on the ground; 53 before the allocation's weights
-//! changed with a failure, FD_W_TORQUE; 35 before the band clearance,
+//! changed with a failure, FD_W_*; 35 before the band clearance,
 //! FD_BAND_CLEAR; 20 and 24 without the feasible-attitude clamp and the
 //! torque cap).
 
@@ -59,12 +59,12 @@ fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize
 /// test of its own (they run side by side).
 #[test]
 fn single_failures_over_a_coarse_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 60.0, 82, 0, 0);
+    grid_floor::<8>("paper-octorotor", 60.0, 81, 0, 0);
 }
 
 #[test]
 fn single_failures_over_a_coarse_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 60.0, 89, 0, 2);
+    grid_floor::<8>("skewed-octorotor", 60.0, 89, 0, 1);
 }
 
 #[test]
@@ -77,13 +77,13 @@ fn single_failures_over_a_coarse_grid_dodecarotor_floor() {
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 15.0, 1009, 0, 0);
+    grid_floor::<8>("paper-octorotor", 15.0, 986, 0, 0);
 }
 
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 15.0, 1052, 0, 25);
+    grid_floor::<8>("skewed-octorotor", 15.0, 1046, 0, 15);
 }
 
 #[test]
@@ -104,16 +104,16 @@ fn single_failures_at_eight_attitudes_keep_the_vehicle() {
     eprintln!("{still} of 64 still and in place; on the ground: {grounded:?}");
     assert!(still >= 58, "{still} of 64 still and in place");
     assert!(grounded.is_empty(), "{grounded:?}");
-    // Measured: at most 1.45 m of sink and 0.78 m of drift (large turns;
+    // Measured: at most 1.32 m of sink and 1.18 m of drift (large turns;
     // 1.68 and 3.06 m with the all-rotor weights, lift along body x or y
     // weighted a tenth of body z's).
     let worst = cases.iter().map(|c| c.2.sank).fold(f64::MIN, f64::max);
-    assert!(worst < 1.5, "sank {worst} m");
+    assert!(worst < 1.4, "sank {worst} m");
     let drift = cases
         .iter()
         .map(|c| c.2.horizontal)
         .fold(f64::MIN, f64::max);
-    assert!(drift < 1.0, "drifted {drift} m");
+    assert!(drift < 1.3, "drifted {drift} m");
     for (att, rotor, j) in &cases {
         // Every failure that mattered is found and told, with what the
         // rest can do (a rotor stopped where it was near zero speed is
@@ -232,7 +232,7 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     }
     assert!(cases >= 2, "{cases} cases");
     // Never lost: every failure found comes down within 20 m (measured at
-    // most 5.4 m). Before the thrust was vectored where no attitude has a
+    // most 6.6 m). Before the thrust was vectored where no attitude has a
     // margin (`Failover::thrust_axis`), rotors 6+8 level flew 133 m up
     // and 340 m away in 17 s, and 5+6 level landed 34.6 m off.
     assert!(lost.is_empty(), "{lost:#?}");
@@ -241,20 +241,21 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     assert!(untold.len() <= 1, "{untold:#?}");
     // Not yet what the issue asks (every one): a floor, measured 31 of 48
     // landed within 1 m below 1 m/s (28 before the allocation's weights
-    // changed with a failure, FD_W_TORQUE: 3+5 level, 2+6 and 2+7 at roll
+    // changed with a failure, FD_W_*: 3+5 level, 2+6 and 2+7 at roll
     // 90 now land; 19 before the descent turned only
     // where the turn keeps the margin, `FailoverSettings::descent`; 27
     // before no turn for the band's clearance crossed attitudes without
     // hover; 29 before the descent kept the heading held, which landed 4+6
     // at roll 90 but moved 3+5 level and 2+6 at roll 90 past the bounds:
     // 1.55 m, 1.04 m/s; 0.97 m, 1.83 m/s). The 16 cases of the 8 pairs
-    // that leave only a sliver of attitudes crash (1.8-6.7 m/s, at most
-    // 5.4 m off: 14.2 m before FD_W_TORQUE); all the others land.
+    // that leave only a sliver of attitudes crash (1.2-7.1 m/s, at most
+    // 6.6 m off: 14.2 m before the failure's weights, FD_W_*); all the
+    // others land but 4+5 at roll 90 (not found).
     let good = cases - bad.len();
     assert!(good >= 31, "{good} of {cases} good; the rest: {bad:#?}");
     // Levelled before touchdown as far as the turn keeps the margin (the
     // last metre: FailoverSettings::touchdown): 16 of those 31 touch down
-    // within 10 degrees of level (15 of 28 before FD_W_TORQUE); the other
+    // within 10 degrees of level (15 of 28 before FD_W_*); the other
     // 15 at 48-100 degrees, where
     // levelling would cross attitudes that do not hover (it did before,
     // 18 of 19 level, and the crossing put 8 others on the ground).
@@ -262,4 +263,60 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
         level >= 16,
         "{level} of {good} good landings within 10 degrees of level"
     );
+}
+
+/// While a rotor is failed the allocation flies the failure's weights
+/// (the forces in world axes, FD_W_HOR and FD_W_UP, the torques
+/// FD_W_TORQUE; a change of either taken at once), and the all-rotor
+/// weights again once the rotor is back.
+#[test]
+fn the_allocation_weights_follow_the_failed_set() {
+    use firmware_sim::sweep::take_off;
+    use omni_alloc::Weights;
+    use omni_control::params::Params;
+    use omni_control::Command;
+    let v = Vehicle::paper_default();
+    let (mut tick, _, sp) = take_off(&v, &q(90.0, 0.0), false, Params::default());
+    macro_rules! fly {
+        ($ms:expr) => {
+            for _ in 0..$ms {
+                tick.controller_mut().command(Command::Offboard(sp));
+                tick.step(None);
+            }
+        };
+    }
+    // The force weights at the attitude aimed at: the diagonal of
+    // R^T diag(hor, hor, up) R (its trace 2 hor + up), the body axis
+    // nearest the world vertical weighted most.
+    macro_rules! check {
+        ($hor:expr, $up:expr, $torque:expr) => {{
+            let w = *tick.controller().allocator().weights();
+            let aim = tick.controller().references().1.attitude;
+            let z = aim.inverse_transform_vector(&nalgebra::Vector3::z()).abs();
+            let f = w.fixed_rows::<3>(0);
+            assert!((f.sum() - (2.0 * $hor + $up)).abs() < 1e-9, "{w:?}");
+            assert!(
+                f.iter().all(|x| *x >= $hor - 1e-9 && *x <= $up + 1e-9),
+                "{w:?}"
+            );
+            assert_eq!(f.imax(), z.imax(), "{w:?} at {aim:?}");
+            assert!(w.fixed_rows::<3>(3).iter().all(|t| *t == $torque), "{w:?}");
+        }};
+    }
+    let all = Weights::new(1.0, 1.0, 10.0, 100.0, 100.0, 100.0);
+    assert_eq!(*tick.controller().allocator().weights(), all);
+    tick.set_rotor_failed(1, true);
+    fly!(500);
+    assert!(tick.controller().failed_rotors()[1], "rotor 2 found failed");
+    check!(10.0, 20.0, 600.0);
+    let fc = tick.controller_mut();
+    fc.set_param("FD_W_TORQUE", 900.0).expect("in range");
+    fc.set_param("FD_W_UP", 30.0).expect("in range");
+    fly!(2);
+    check!(10.0, 30.0, 900.0);
+    tick.set_rotor_failed(1, false);
+    tick.controller_mut().command(Command::RotorRepaired(1));
+    fly!(2);
+    assert!(!tick.controller().failed_rotors()[1]);
+    assert_eq!(*tick.controller().allocator().weights(), all);
 }

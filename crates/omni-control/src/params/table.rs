@@ -72,7 +72,9 @@ parameters! {
     CA_W_FXY: f64 = 1.0, [1e-6, 1e6], "1/N^2", "allocation weight of horizontal body force error";
     CA_W_FZ: f64 = 10.0, [1e-6, 1e6], "1/N^2", "allocation weight of body z force error";
     CA_W_TORQUE: f64 = 100.0, [1e-6, 1e6], "1/(N m)^2", "allocation weight of torque error";
-    FD_W_TORQUE: f64 = 300.0, [1e-6, 1e6], "1/(N m)^2", "allocation weight of torque error while rotors are failed (every body force axis then CA_W_FZ)";
+    FD_W_TORQUE: f64 = 600.0, [1e-6, 1e6], "1/(N m)^2", "allocation weight of torque error while rotors are failed";
+    FD_W_UP: f64 = 20.0, [1e-6, 1e6], "1/N^2", "allocation weight of world-vertical force error while rotors are failed";
+    FD_W_HOR: f64 = 10.0, [1e-6, 1e6], "1/N^2", "allocation weight of world-horizontal force error while rotors are failed";
     CA_BAND_MARGIN: f64 = 1.5, [0.0, 3.0], "", "rotor speeds kept this many times the drive's band from zero (0: no band)";
     CA_BAND_TARGET: f64 = 3.0, [0.0, 20.0], "", "the null space holds rotors near this many times their band thrust";
     OFF_F_MAX: f64 = 50.0, [1.0, 1000.0], "N", "body force of a normalised offboard force of 1";
