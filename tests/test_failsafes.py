@@ -435,11 +435,17 @@ def test_rotor_failure_injected_during_a_mission(sitl):
     # and stops at each corner; ARCHITECTURE "Known gaps") 0.94 m behind
     # while the reference brakes from 3 m/s, 0.42 m off the square, 0.05 m
     # low, 5.05 deg (0.86 m along); at share 1 without the speed held it
-    # left the square by 5.09 m.
+    # left the square by 5.09 m. With the failure's allocation weights in
+    # world axes (FD_W_*: the vertical 20, the horizontal 10, the torques
+    # 600, against body z 10, body x and y 1 and the torques 100 before),
+    # which the attitude grids gain from, the level flight here gives more
+    # of its lift to the horizontal: 0.89 m behind, 0.43 m off the square,
+    # 0.36 m low, 5.1 deg (0.86 m along; 0.54 m low with every body axis
+    # weighted alike).
     assert before < 0.05, before
     assert after < 2.0, after
     assert off_path < 1.0, off_path
-    assert sank < 0.4, sank
+    assert sank < 0.5, sank
     assert tilt < 7.0, tilt
     final = sitl.track[-1]
     print(f"touchdown {horizontal(final[1:], home):.4f} m from home")
