@@ -1,8 +1,9 @@
 //! Rotor failures during attitude holds (the failure issue's measurement):
 //! take off level to 3 m, hold an attitude, a rotor fails 10 s in, the
 //! next 7 s judged in simulation time. The default vehicle, 8 attitudes x
-//! 8 rotors; the figures are floors measured on this code (58 of 64 still
-//! and in place, none on the ground; 53 before the allocation's weights
+//! 8 rotors; the figures are floors measured on this code (59 of 64 still
+//! and in place, none on the ground; 58 at FD_ATT_TARGET 0.1 before its
+//! default became 0.15; 53 before the allocation's weights
 //! changed with a failure, FD_W_*; 35 before the band clearance,
 //! FD_BAND_CLEAR; 20 and 24 without the feasible-attitude clamp and the
 //! torque cap).
@@ -59,7 +60,7 @@ fn grid_floor<const N: usize>(name: &str, step: f64, still: usize, ground: usize
 /// test of its own (they run side by side).
 #[test]
 fn single_failures_over_a_coarse_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 60.0, 81, 0, 0);
+    grid_floor::<8>("paper-octorotor", 60.0, 85, 0, 0);
 }
 
 #[test]
@@ -77,13 +78,13 @@ fn single_failures_over_a_coarse_grid_dodecarotor_floor() {
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
-    grid_floor::<8>("paper-octorotor", 15.0, 986, 0, 0);
+    grid_floor::<8>("paper-octorotor", 15.0, 1005, 0, 0);
 }
 
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 15.0, 1046, 0, 15);
+    grid_floor::<8>("skewed-octorotor", 15.0, 1053, 0, 9);
 }
 
 #[test]
@@ -102,18 +103,19 @@ fn single_failures_at_eight_attitudes_keep_the_vehicle() {
         .map(|c| (c.0, c.1))
         .collect();
     eprintln!("{still} of 64 still and in place; on the ground: {grounded:?}");
-    assert!(still >= 58, "{still} of 64 still and in place");
+    assert!(still >= 59, "{still} of 64 still and in place");
     assert!(grounded.is_empty(), "{grounded:?}");
-    // Measured: at most 1.32 m of sink and 1.18 m of drift (large turns;
-    // 1.68 and 3.06 m with the all-rotor weights, lift along body x or y
-    // weighted a tenth of body z's).
+    // Measured: at most 1.27 m of sink and 1.14 m of drift (large turns;
+    // 1.32 and 1.18 m at FD_ATT_TARGET 0.1; 1.68 and 3.06 m with the
+    // all-rotor weights, lift along body x or y weighted a tenth of body
+    // z's).
     let worst = cases.iter().map(|c| c.2.sank).fold(f64::MIN, f64::max);
-    assert!(worst < 1.4, "sank {worst} m");
+    assert!(worst < 1.35, "sank {worst} m");
     let drift = cases
         .iter()
         .map(|c| c.2.horizontal)
         .fold(f64::MIN, f64::max);
-    assert!(drift < 1.3, "drifted {drift} m");
+    assert!(drift < 1.2, "drifted {drift} m");
     for (att, rotor, j) in &cases {
         // Every failure that mattered is found and told, with what the
         // rest can do (a rotor stopped where it was near zero speed is
@@ -240,7 +242,9 @@ fn double_failures_that_admit_hover_land_near_where_they_failed_floor() {
     // speed there, and stopping them changes nothing (the hold goes on).
     assert!(untold.len() <= 1, "{untold:#?}");
     // Not yet what the issue asks (every one): a floor, measured 31 of 48
-    // landed within 1 m below 1 m/s (28 before the allocation's weights
+    // landed within 1 m below 1 m/s (32 at FD_ATT_TARGET 0.15, the extra
+    // one a sliver pair by luck: rotors 1+2 at roll 90, 0.99 m off,
+    // touching down inverted; 28 before the allocation's weights
     // changed with a failure, FD_W_*: 3+5 level, 2+6 and 2+7 at roll
     // 90 now land; 19 before the descent turned only
     // where the turn keeps the margin, `FailoverSettings::descent`; 27

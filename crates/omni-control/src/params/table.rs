@@ -84,7 +84,7 @@ parameters! {
     HOME_LON: i32 = 85455940, [-1800000000, 1800000000], "1e-7 deg", "longitude of the local NED origin";
     HOME_ALT: f64 = 488.0, [-500.0, 9000.0], "m", "altitude (AMSL) of the local NED origin, the ground";
     FD_ATT_MARGIN: f64 = 0.04, [0.0, 2.0], "", "after a rotor failure: hover margin (share of the weight) a commanded attitude must have to be held";
-    FD_ATT_TARGET: f64 = 0.1, [0.0, 2.0], "", "after a rotor failure: hover margin of the attitude held instead of one without FD_ATT_MARGIN";
+    FD_ATT_TARGET: f64 = 0.15, [0.0, 2.0], "", "after a rotor failure: hover margin of the attitude held instead of one without FD_ATT_MARGIN";
     FD_ATT_MODE: i32 = 0, [0, 1], "", "after a rotor failure, an attitude without the margin becomes: 0 the nearest with it, 1 the one of largest margin";
     FD_TORQUE_MAX: f64 = 4.0, [0.1, 1000.0], "N m", "largest torque the controller asks for while rotors are failed";
     FD_BAND_CLEAR: f64 = 1.0, [0.0, 10.0], "N", "after a rotor failure: least band clearance (thrust kept from every working rotor's band) of an attitude held (0: not judged)";
