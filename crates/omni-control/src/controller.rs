@@ -337,9 +337,11 @@ impl<const N: usize> FlightController<N> {
             pos.rate_max = v;
         }
         let mut att = g.att;
-        if self.commander.mode == Mode::Hold {
-            // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
-            // sticks change what they ask at any moment, by any amount.
+        // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
+        // sticks change what they ask at any moment, by any amount; so do
+        // OFFBOARD's streamed setpoints, but not the turn a failover makes.
+        let streamed = self.commander.mode == Mode::Offboard && !self.failover.active();
+        if self.commander.mode == Mode::Hold || streamed {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }

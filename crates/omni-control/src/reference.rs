@@ -141,8 +141,17 @@ impl AttitudeRef {
         s: &Shaping,
         dt: f64,
     ) {
+        // The position reference's law (there: why), in the body frame:
+        // a = 2w (w_d - w) with w_d = rates + (w/2) e, the approach rate
+        // capped at sqrt(a |e|); within |e| = 4 a / w^2 (2 rad at the
+        // defaults) it is the plain PD. Without the cap a turn at a low
+        // limit (POSCTL's and OFFBOARD's 3 rad/s^2) went 6 degrees past a
+        // 180-degree target and took 2 s more to settle.
         let e = log(&(self.attitude.inverse() * target));
-        let a = e * (s.omega * s.omega) + (rates - self.rates) * (2.0 * s.omega);
+        let n = e.norm();
+        let approach = (0.5 * s.omega * n).min((s.accel_max * n).sqrt());
+        let w_d = rates + e * (approach / n.max(1e-12));
+        let a = (w_d - self.rates) * (2.0 * s.omega);
         self.advance(a, s, dt);
     }
 
@@ -225,6 +234,63 @@ mod tests {
             let a = (target - pd.position) * (s.omega * s.omega) - pd.velocity * (2.0 * s.omega);
             pd.advance(a, &s, dt);
             assert!((r.position - pd.position).norm() < 1e-12);
+        }
+    }
+
+    /// Turns a reference from rest at level to `target`; returns the
+    /// largest angle it went past the target (rad: the angle from the
+    /// target beyond what is left of a monotonic approach) and the time
+    /// it took to come within 1e-3 rad, s.
+    fn turn(target: &UnitQuaternion<f64>, s: &Shaping) -> (f64, f64) {
+        let dt = 1e-3;
+        let mut r = AttitudeRef::at(UnitQuaternion::identity());
+        let (mut least, mut past, mut arrived) = (f64::INFINITY, 0.0_f64, f64::NAN);
+        for i in 0..20_000 {
+            r.to_attitude(target, s, dt);
+            let e = r.attitude.angle_to(target);
+            past = past.max(e - least);
+            least = least.min(e);
+            if e < 1e-3 && arrived.is_nan() {
+                arrived = i as f64 * dt;
+            }
+        }
+        assert!(r.attitude.angle_to(target) < 1e-6, "settles at the target");
+        (past, arrived)
+    }
+
+    #[test]
+    fn an_acceleration_limited_turn_stops_at_its_target() {
+        // POSCTL's and OFFBOARD's 3 rad/s^2 and the auto modes' 8 at
+        // REF_ATT_W 4, REF_RATE_MAX 3: turns of 10 to 180 degrees about
+        // axes spread over the sphere approach monotonically (the plain PD
+        // went 6 degrees past a 180-degree turn at 3 rad/s^2), and in a
+        // time near the bang-bang turn's 2 sqrt(angle / a).
+        for a in [3.0, 8.0] {
+            let s = Shaping {
+                omega: 4.0,
+                rate_max: 3.0,
+                accel_max: a,
+            };
+            for k in 0..40 {
+                let z = 1.0 - 2.0 * (k as f64 + 0.5) / 40.0;
+                let phi = k as f64 * 2.399_963;
+                let r = (1.0 - z * z).sqrt();
+                let axis =
+                    nalgebra::Unit::new_normalize(Vector3::new(r * phi.cos(), r * phi.sin(), z));
+                for deg in [10.0_f64, 45.0, 90.0, 135.0, 179.9] {
+                    let target = UnitQuaternion::from_axis_angle(&axis, deg.to_radians());
+                    let (past, arrived) = turn(&target, &s);
+                    let bang = 2.0 * (deg.to_radians() / a).sqrt();
+                    assert!(
+                        past < 1e-4,
+                        "a {a}, {deg} deg about {axis:?}: {past} rad past"
+                    );
+                    assert!(
+                        arrived < bang + 2.0,
+                        "a {a}, {deg} deg: {arrived} s (bang-bang {bang:.2} s)"
+                    );
+                }
+            }
         }
     }
 }

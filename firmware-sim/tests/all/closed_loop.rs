@@ -123,15 +123,18 @@ fn attitude_steps_while_holding_position() {
     // With the drives' band and reversal delay (the default), a turn that
     // reverses rotors loses their thrust for a reversal each (measured:
     // 13 cm ideal, 15 cm noisy); drives that reverse at once keep within
-    // a centimetre.
+    // a centimetre. Turns follow OFFBOARD's 3 rad/s^2 (REF_MAN_ANGACC):
+    // over a 4-s stage's last second the 150-degree turn to pitch 45, yaw
+    // 180 is within 0.17 degrees, the 180-degree one to level within 0.34
+    // (measured; 0.1 at the auto modes' 8 rad/s^2).
     for (label, s, pos_tol, att_tol) in [
-        ("ideal", load("attitude-steps"), 0.20, 0.1),
+        ("ideal", load("attitude-steps"), 0.20, 0.5),
         ("noisy", noisy(load("attitude-steps")), 0.20, 1.0),
         (
             "ideal, ideal ESC",
             ideal_esc(load("attitude-steps")),
             0.01,
-            0.1,
+            0.5,
         ),
     ] {
         let (rows, _) = fly(&s);
@@ -511,8 +514,10 @@ fn a_twelve_rotor_vehicle_turns_through_every_attitude_step_in_place() {
     assert!(worst < 0.2, "{worst}");
     let last = rows.last().map_or([f64::NAN; 3], |r| r.rpy);
     let q = nalgebra::UnitQuaternion::from_euler_angles(last[0], last[1], last[2]);
+    // 4 s after the last turn's start at OFFBOARD's 3 rad/s^2: 0.10
+    // degrees (measured).
     assert!(
-        q.angle() < 0.1f64.to_radians(),
+        q.angle() < 0.2f64.to_radians(),
         "ends {} deg from level",
         q.angle().to_degrees()
     );

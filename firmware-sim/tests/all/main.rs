@@ -8,6 +8,7 @@ mod failures;
 mod fuzz_corpus;
 mod mavlink_client;
 mod mission_stage;
+mod offboard;
 mod paper_table3;
 mod scenario_files;
 mod sticks;

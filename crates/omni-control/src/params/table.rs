@@ -102,9 +102,14 @@ parameters! {
     // modes' REF_ACC_MAX and REF_ANGACC_MAX drove 8 of 30 draws 1-30 m off
     // the reference (one into the ground), and with the extension axes too
     // lost all 30 (saturated 90-99 % of the time); at these, 60 such draws
-    // stay within 0.53 m (firmware-sim's tests/all/sticks.rs).
-    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding)";
-    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL";
+    // stay within 0.53 m (firmware-sim's tests/all/sticks.rs). OFFBOARD
+    // takes them too (its streamed setpoints jump as sticks do): 60 draws
+    // of random poses and attitudes at the auto modes' went up to 9.6 m
+    // from the reference and onto the ground; at these they stay within
+    // 0.36 m (tests/all/offboard.rs). A failover's own turn is the auto
+    // modes'.
+    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding) and OFFBOARD";
+    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL and OFFBOARD";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
     // at 150 deg/s stay within 0.53 m of the reference (firmware-sim's tests/all/sticks.rs,
     // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of

@@ -1,0 +1,248 @@
+//! OFFBOARD under streamed pose setpoints, as pymavlink and MAVSDK users
+//! send them (a position target and an attitude target renewed at 50 Hz,
+//! each pose held for a while, then the next): over many random draws of
+//! positions within a 6 m box, 2 to 5 m up, and attitudes from every
+//! rotation (uniform on the sphere of quaternions, any yaw: the paper's
+//! vehicle hovers at every attitude), with and without sensor noise, in
+//! simulation time. The vehicle stays under control (never far from its
+//! references, never near the ground, never saturated for long), and
+//! after the last pose it is still there. And the demo's square at a
+//! 45-degree roll, yawing round through 180 degrees (`demo_flight.py`),
+//! streamed as the script streams it.
+
+use firmware_sim::sweep::take_off;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use omni_control::setpoint::Setpoint;
+use omni_control::{params::Params, Command, Mode};
+use omni_model::Vehicle;
+use omni_plant::rng::{mix, SplitMix};
+use omni_sim::Tick;
+
+/// Ticks between two streamed setpoints (50 Hz at 1 kHz).
+const STREAM_EVERY: usize = 20;
+
+/// Random draws: the plant's splitmix64 stream.
+struct Draws(SplitMix);
+
+impl Draws {
+    fn new(seed: u64) -> Draws {
+        Draws(SplitMix(mix(seed ^ 0x2545_F491_4F6C_DD1D)))
+    }
+
+    /// Uniform in [lo, hi).
+    fn within(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.0.uniform()
+    }
+
+    /// A rotation uniform over all rotations (Shoemake's method).
+    fn rotation(&mut self) -> UnitQuaternion<f64> {
+        use std::f64::consts::TAU;
+        let (u1, u2, u3) = (self.0.uniform(), self.0.uniform(), self.0.uniform());
+        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            a * (TAU * u2).sin(),
+            a * (TAU * u2).cos(),
+            b * (TAU * u3).sin(),
+            b * (TAU * u3).cos(),
+        ))
+    }
+}
+
+/// What one streamed flight did.
+#[derive(Debug, Default)]
+struct Figures {
+    /// Largest distance from the position reference, m.
+    error: f64,
+    /// Largest angle from the attitude reference, rad.
+    att_error: f64,
+    /// Lowest height above home, m.
+    lowest: f64,
+    /// Share of ticks the allocator saturated.
+    saturated: f64,
+    /// Over the last 3 s of the last pose: largest body rate (rad/s),
+    /// distance from its target (m) and angle from its attitude (rad).
+    late_rate: f64,
+    late_off: f64,
+    late_att: f64,
+}
+
+/// One pose to hold: where (NED, m), at which attitude, for how long (s).
+type Leg = (Vector3<f64>, UnitQuaternion<f64>, f64);
+
+/// Takes off to 3 m and switches to OFFBOARD, then streams each leg's pose
+/// every [`STREAM_EVERY`] ticks for its time; the last leg is judged over
+/// its last 3 s.
+fn fly(legs: &[Leg], noisy: bool, label: &str) -> Figures {
+    let v = Vehicle::paper_default();
+    let level = UnitQuaternion::identity();
+    let (mut tick, _, _) = take_off(&v, &level, noisy, Params::default());
+    let home = tick.controller().home();
+    let mut f = Figures {
+        lowest: f64::INFINITY,
+        ..Figures::default()
+    };
+    let (mut saturated, mut ticks) = (0u32, 0u32);
+    for (k, (position, attitude, hold)) in legs.iter().enumerate() {
+        let sp = Setpoint::pose(home + position, *attitude);
+        let n = (hold * 1000.0).round() as usize;
+        let last = k + 1 == legs.len();
+        for i in 0..n {
+            if i % STREAM_EVERY == 0 {
+                tick.controller_mut().command(Command::Offboard(sp));
+            }
+            saturated += u32::from(tick.step(None).saturated);
+            ticks += 1;
+            judge(&tick, &mut f, home);
+            if last && i + 3000 >= n {
+                let s = tick.plant().state();
+                f.late_rate = f.late_rate.max(s.rates.norm());
+                f.late_off = f.late_off.max((s.position - home - position).norm());
+                f.late_att = f.late_att.max(s.attitude.angle_to(attitude));
+            }
+        }
+    }
+    assert_eq!(tick.controller().mode(), Mode::Offboard, "{label}");
+    assert!(tick.controller().armed(), "{label}");
+    f.saturated = f64::from(saturated) / f64::from(ticks);
+    f
+}
+
+/// The figures one tick adds.
+fn judge<const N: usize>(tick: &Tick<N>, f: &mut Figures, home: Vector3<f64>) {
+    let s = tick.plant().state();
+    let (pos_ref, att_ref) = tick.controller().references();
+    f.error = f.error.max((s.position - pos_ref.position).norm());
+    f.att_error = f.att_error.max(s.attitude.angle_to(&att_ref.attitude));
+    f.lowest = f.lowest.min(home.z - s.position.z);
+}
+
+/// A draw: six poses anywhere in the box at any attitude, 0.5-4 s each,
+/// then a seventh held 8 s.
+fn legs(seed: u64) -> Vec<Leg> {
+    let mut d = Draws::new(seed);
+    (0..7)
+        .map(|k| {
+            let p = Vector3::new(
+                d.within(-3.0, 3.0),
+                d.within(-3.0, 3.0),
+                -d.within(2.0, 5.0),
+            );
+            let hold = if k == 6 { 8.0 } else { d.within(0.5, 4.0) };
+            (p, d.rotation(), hold)
+        })
+        .collect()
+}
+
+/// The sweep: `draws` flights, each judged against the bounds; prints the
+/// worst figures.
+fn sweep(draws: u64, noisy: bool, bounds: &Figures) {
+    let flights: Vec<(u64, Figures)> = (0..draws)
+        .map(|seed| (seed, fly(&legs(seed), noisy, &format!("seed {seed}"))))
+        .collect();
+    let worst = |g: fn(&Figures) -> f64| flights.iter().map(|(_, f)| g(f)).fold(f64::MIN, f64::max);
+    let median = |g: fn(&Figures) -> f64| {
+        let mut v: Vec<f64> = flights.iter().map(|(_, f)| g(f)).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "{draws} draws, noisy {noisy}: from the position reference at most {:.3} m (median {:.3}), \
+         from the attitude reference {:.2} deg (median {:.2}), lowest {:.2} m above home, \
+         saturated at most {:.1} % of the time (median {:.1}); last 3 s: rates below {:.4} rad/s, \
+         within {:.4} m and {:.3} deg of the pose",
+        worst(|f| f.error),
+        median(|f| f.error),
+        worst(|f| f.att_error).to_degrees(),
+        median(|f| f.att_error).to_degrees(),
+        -worst(|f| -f.lowest),
+        100.0 * worst(|f| f.saturated),
+        100.0 * median(|f| f.saturated),
+        worst(|f| f.late_rate),
+        worst(|f| f.late_off),
+        worst(|f| f.late_att).to_degrees()
+    );
+    if std::env::var("OFFBOARD_LIST").is_ok() {
+        for (seed, f) in &flights {
+            println!("seed {seed}: {f:?}");
+        }
+    }
+    for (seed, f) in &flights {
+        let label = format!("seed {seed}, noisy {noisy}");
+        assert!(f.error < bounds.error, "{label}: {f:?}");
+        assert!(f.att_error < bounds.att_error, "{label}: {f:?}");
+        assert!(f.lowest > bounds.lowest, "{label}: {f:?}");
+        assert!(f.saturated < bounds.saturated, "{label}: {f:?}");
+        assert!(f.late_rate < bounds.late_rate, "{label}: {f:?}");
+        assert!(f.late_off < bounds.late_off, "{label}: {f:?}");
+        assert!(f.late_att < bounds.late_att, "{label}: {f:?}");
+    }
+}
+
+// Measured (60 ideal draws, 30 noisy): at most 0.36 / 0.29 m from the
+// position reference, 2.7 / 2.3 degrees from the attitude reference,
+// never below 2.01 m, saturated at most 24 / 20 % of the time; over the
+// last 3 s within 1.7 mm / 1 cm and 0.09 / 0.23 degrees. Seed 38's last
+// attitude keeps a limit cycle of 0.013 rad/s (a rotor at the band:
+// ARCHITECTURE.md, known gaps). Before OFFBOARD took POSCTL's
+// accelerations (REF_ACC_MAX 6 m/s^2 and REF_ANGACC_MAX 8 rad/s^2 then)
+// the same draws went 9.6 m from the reference, 160 degrees off and onto
+// the ground.
+#[test]
+fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
+    sweep(
+        60,
+        false,
+        &Figures {
+            error: 0.5,
+            att_error: 5.0_f64.to_radians(),
+            lowest: 1.8,
+            saturated: 0.3,
+            late_rate: 0.02,
+            late_off: 0.01,
+            late_att: 0.2_f64.to_radians(),
+        },
+    );
+}
+
+#[test]
+fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
+    sweep(
+        30,
+        true,
+        &Figures {
+            error: 0.5,
+            att_error: 5.0_f64.to_radians(),
+            lowest: 1.8,
+            saturated: 0.3,
+            late_rate: 0.1,
+            late_off: 0.03,
+            late_att: 1.0_f64.to_radians(),
+        },
+    );
+}
+
+/// `demo_flight.py`'s square: 2 m sides at 2 m up (the script's
+/// defaults), each corner at a 45-degree roll and 90 degrees more yaw
+/// (through 180 at the third), 4 s each: the references go straight from
+/// corner to corner, and the vehicle keeps near them while each turn
+/// reverses rotors.
+#[test]
+fn the_demo_square_at_a_45_degree_roll_keeps_near_its_references() {
+    let corners = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)];
+    let legs: Vec<Leg> = corners
+        .iter()
+        .enumerate()
+        .map(|(k, (x, y))| {
+            let yaw = std::f64::consts::FRAC_PI_2 * k as f64;
+            let q = UnitQuaternion::from_euler_angles(45f64.to_radians(), 0.0, yaw);
+            let hold = if k == 4 { 8.0 } else { 4.0 };
+            (Vector3::new(*x, *y, -2.0), q, hold)
+        })
+        .collect();
+    let f = fly(&legs, false, "the demo square");
+    println!("the demo square: {f:?}");
+    // Measured: 2 cm from the references (22 cm at the auto modes'
+    // accelerations), saturated 0.6 % of the time.
+    assert!(f.error < 0.05, "{f:?}");
+    assert!(f.late_off < 0.01 && f.late_rate < 0.01, "{f:?}");
+}
