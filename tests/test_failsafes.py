@@ -441,12 +441,15 @@ def test_rotor_failure_injected_during_a_mission(sitl):
     # which the attitude grids gain from, the level flight here gives more
     # of its lift to the horizontal: 0.89 m behind, 0.43 m off the square,
     # 0.36 m low, 5.1 deg (0.86 m along; 0.54 m low with every body axis
-    # weighted alike).
+    # weighted alike). With FD_ATT_TARGET 0.15 (0.1 before) the attitude
+    # held has more margin and so more tilt (roll -15 pitch -5 instead of
+    # roll -6 pitch -1): 0.82 m behind, 0.40 m off the square, 0.34 m low,
+    # 7.4 deg (0.86 m along).
     assert before < 0.05, before
     assert after < 2.0, after
     assert off_path < 1.0, off_path
     assert sank < 0.5, sank
-    assert tilt < 7.0, tilt
+    assert tilt < 10.0, tilt
     final = sitl.track[-1]
     print(f"touchdown {horizontal(final[1:], home):.4f} m from home")
     assert horizontal(final[1:], home) < 0.1 and abs(final[3] - GROUND_Z) < 0.05, final
