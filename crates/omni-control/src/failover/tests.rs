@@ -241,12 +241,19 @@ fn a_double_failure_acts_after_the_turn_and_a_repair_ends_the_clamp() {
 #[test]
 fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
     let v = Vehicle::paper_default();
-    let s = crate::gains::Gains::read(&crate::params::Params::default()).failover;
+    let base = crate::gains::Gains::read(&crate::params::Params::default()).failover;
     let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&-Vector3::z());
     // Level at a heading of its own (AUTO.LAND's is the estimate's).
     let level = UnitQuaternion::from_euler_angles(0.0, 0.0, 1.0);
     let (mut across, mut part_way) = (0, 0);
-    for pair in [[3, 5], [0, 7]] {
+    // FD_ATT_TARGET's default (0.15) and 0.1: at the default most of these
+    // cases find no attitude with the target margin (26 across, 1 part
+    // way); at 0.1 more stop part way.
+    let cases = [0.15, 0.1]
+        .into_iter()
+        .flat_map(|t| [(t, [3, 5]), (t, [0, 7])]);
+    for (target, pair) in cases {
+        let s = FailoverSettings { target, ..base };
         let failed: [bool; 8] = std::array::from_fn(|i| pair.contains(&i));
         for roll in (60..=120).step_by(5) {
             let (mut f, mut log) = (Failover::default(), Log::default());
@@ -268,8 +275,11 @@ fn a_landing_descent_never_turns_across_attitudes_that_do_not_hover() {
                 (held.angle_to(&down) - a.angle(&b)).abs() < 1e-6,
                 "{what}: yawed"
             );
-            let n = set.nearest_clear(&c, s.target, s.band_clear).unwrap();
-            if set.path_keeps(&a, &n, s.margin, s.band_clear) {
+            // As the clamp: the nearest with the target margin if the way
+            // there keeps the margin (at FD_ATT_TARGET 0.15 some pairs have
+            // none), else as far along the arc as the margin lasts.
+            let nearest = set.nearest_clear(&c, s.target, s.band_clear);
+            if let Some(n) = nearest.filter(|n| set.path_keeps(&a, n, s.margin, s.band_clear)) {
                 assert!(b.angle(&n) < 1e-6, "{what}: not the nearest");
             } else {
                 across += 1;
