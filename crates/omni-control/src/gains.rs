@@ -186,22 +186,19 @@ mod tests {
         let q = |roll: f64, pitch: f64| {
             UnitQuaternion::from_euler_angles(roll.to_radians(), pitch.to_radians(), 0.3)
         };
-        assert!(close(
-            w.at(&q(0.0, 0.0)),
-            [10.0, 10.0, 20.0, 600.0, 600.0, 600.0]
-        ));
-        assert!(close(
-            w.at(&q(90.0, 0.0)),
-            [10.0, 20.0, 10.0, 600.0, 600.0, 600.0]
-        ));
-        assert!(close(
-            w.at(&q(0.0, 90.0)),
-            [20.0, 10.0, 10.0, 600.0, 600.0, 600.0]
-        ));
-        assert!(close(
-            w.at(&q(45.0, 0.0)),
-            [10.0, 15.0, 15.0, 600.0, 600.0, 600.0]
-        ));
+        for ((roll, pitch), force) in [
+            ((0.0, 0.0), [10.0, 10.0, 20.0]),
+            ((90.0, 0.0), [10.0, 20.0, 10.0]),
+            ((0.0, 90.0), [20.0, 10.0, 10.0]),
+            ((45.0, 0.0), [10.0, 15.0, 15.0]),
+        ] {
+            let [x, y, z] = force;
+            let at = w.at(&q(roll, pitch));
+            assert!(
+                close(at, [x, y, z, 600.0, 600.0, 600.0]),
+                "roll {roll} pitch {pitch}: {at:?}"
+            );
+        }
         for (r, p) in [(30.0, -60.0), (135.0, 20.0), (-170.0, 75.0)] {
             let f = w.at(&q(r, p)).fixed_rows::<3>(0).sum();
             assert!((f - 40.0).abs() < 1e-12, "the trace stays 2 h + up: {f}");
