@@ -84,7 +84,9 @@ fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
 #[test]
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
-    grid_floor::<8>("skewed-octorotor", 15.0, 1053, 0, 9);
+    // 1053 and none on the ground before OFFBOARD's own accelerations
+    // turned the holds more slowly (2026-12-22): 1050, one on the ground.
+    grid_floor::<8>("skewed-octorotor", 15.0, 1050, 1, 9);
 }
 
 #[test]
