@@ -69,11 +69,6 @@ const KNOWN: &[(&str, [i32; 3], &str)] = &[
         [180, -60, 0],
         "after a push [0.0, 0.0, 5.0] N",
     ),
-    (
-        "skewed-octorotor",
-        [180, -60, 0],
-        "after a push [0.0, 0.0, -5.0] N",
-    ),
 ];
 
 /// The hold a [`KNOWN`] entry names (its attitude and case).
