@@ -3,8 +3,8 @@
 //! each pose held for a while, then the next): over many random draws of
 //! positions within a 6 m box, 2 to 5 m up, and attitudes from every
 //! rotation (uniform on the sphere of quaternions, any yaw: the paper's
-//! vehicle hovers at every attitude), with and without sensor noise, in
-//! simulation time. The vehicle stays under control (never far from its
+//! vehicle and the skewed octorotor hover at every attitude), with and
+//! without sensor noise, in simulation time. The vehicle stays under control (never far from its
 //! references, never near the ground, never saturated for long), and
 //! after the last pose it is still there. And the demo's square at a
 //! 45-degree roll, yawing round through 180 degrees (`demo_flight.py`),
@@ -72,10 +72,9 @@ type Leg = (Vector3<f64>, UnitQuaternion<f64>, f64);
 /// Takes off to 3 m and switches to OFFBOARD, then streams each leg's pose
 /// every [`STREAM_EVERY`] ticks for its time; the last leg is judged over
 /// its last 3 s.
-fn fly(legs: &[Leg], noisy: bool, label: &str) -> Figures {
-    let v = Vehicle::paper_default();
+fn fly(v: &Vehicle<8>, legs: &[Leg], noisy: bool, label: &str) -> Figures {
     let level = UnitQuaternion::identity();
-    let (mut tick, _, _) = take_off(&v, &level, noisy, Params::default());
+    let (mut tick, _, _) = take_off(v, &level, noisy, Params::default());
     let home = tick.controller().home();
     let mut f = Figures {
         lowest: f64::INFINITY,
@@ -135,9 +134,9 @@ fn legs(seed: u64) -> Vec<Leg> {
 
 /// The sweep: `draws` flights, each judged against the bounds; prints the
 /// worst figures.
-fn sweep(draws: u64, noisy: bool, bounds: &Figures) {
+fn sweep(v: &Vehicle<8>, draws: u64, noisy: bool, bounds: &Figures) {
     let flights: Vec<(u64, Figures)> = (0..draws)
-        .map(|seed| (seed, fly(&legs(seed), noisy, &format!("seed {seed}"))))
+        .map(|seed| (seed, fly(v, &legs(seed), noisy, &format!("seed {seed}"))))
         .collect();
     let worst = |g: fn(&Figures) -> f64| flights.iter().map(|(_, f)| g(f)).fold(f64::MIN, f64::max);
     let median = |g: fn(&Figures) -> f64| {
@@ -190,6 +189,7 @@ fn sweep(draws: u64, noisy: bool, bounds: &Figures) {
 #[test]
 fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
     sweep(
+        &Vehicle::paper_default(),
         60,
         false,
         &Figures {
@@ -207,6 +207,7 @@ fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
 #[test]
 fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
     sweep(
+        &Vehicle::paper_default(),
         30,
         true,
         &Figures {
@@ -217,6 +218,33 @@ fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
             late_rate: 0.1,
             late_off: 0.03,
             late_att: 1.0_f64.to_radians(),
+        },
+    );
+}
+
+/// The skewed octorotor (the paper's axes turned, uneven arms, a tenth of
+/// its inertia) under the same draws. Measured (60 draws): within 0.31 m
+/// and 8.6 degrees of the references, never below 2.01 m, saturated at
+/// most 24 %; over the last 3 s within 1 mm and 0.27 degrees.
+#[test]
+fn random_streamed_poses_keep_the_skewed_octorotor() {
+    let path = format!(
+        "{}/../crates/omni-model/vehicles/skewed-octorotor.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let v = Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle");
+    sweep(
+        &v,
+        30,
+        false,
+        &Figures {
+            error: 0.5,
+            att_error: 12.0_f64.to_radians(),
+            lowest: 1.8,
+            saturated: 0.3,
+            late_rate: 0.02,
+            late_off: 0.01,
+            late_att: 0.5_f64.to_radians(),
         },
     );
 }
@@ -239,7 +267,7 @@ fn the_demo_square_at_a_45_degree_roll_keeps_near_its_references() {
             (Vector3::new(*x, *y, -2.0), q, hold)
         })
         .collect();
-    let f = fly(&legs, false, "the demo square");
+    let f = fly(&Vehicle::paper_default(), &legs, false, "the demo square");
     println!("the demo square: {f:?}");
     // Measured: 2 cm from the references (22 cm at the auto modes'
     // accelerations), saturated 0.6 % of the time.
