@@ -80,7 +80,15 @@ def fly_offboard_to(link, target, settle=0.05, timeout=15):
             return False
         return math.dist((m.x, m.y, m.z), target) < settle and math.hypot(m.vx, m.vy, m.vz) < 0.05
 
-    link.pump(there, send=send, timeout=timeout, what=f"arrival at {target}")
+    t0, mark = link.t, len(link.log)
+    try:
+        link.pump(there, send=send, timeout=timeout, what=f"arrival at {target}")
+    except omnigcs.Timeout as e:
+        last = link.latest.get("LOCAL_POSITION_NED")
+        modes = sorted({mode for _, mode, _ in link.heartbeats(t0)})
+        raise AssertionError(f"{e}: from t {t0} to {link.t}, last {last}, modes {modes}, "
+                             f"texts {texts_since(link, mark)}") from e
+    print(f"arrived at {target} after {link.t - t0:.3f} s (vehicle time)")
     return send
 
 
@@ -100,7 +108,18 @@ def said_when_lost(link, needle, mark, expected):
     return lost, lb, la
 
 
-def test_offboard_loss_holds_then_lands(sitl, take_off):
+@pytest.fixture
+def realtime_sitl(start_sitl):
+    """A Link to a SITL of its own at real time. The tests that stream
+    setpoints up to a loss failsafe fly at speed 1: at the fixtures' speed 5,
+    COM_OF_LOSS_T's 0.5 s is 0.1 s of wall time, and a client stalled that
+    long on a loaded host is a real loss (it happened once in CI: the vehicle
+    held and landed short of the setpoint the test waited for)."""
+    return start_sitl(speed=1).connect(timeout=5.0, verbose=False, log=True)
+
+
+def test_offboard_loss_holds_then_lands(realtime_sitl, take_off):
+    sitl = realtime_sitl
     loss_t = param(sitl, "COM_OF_LOSS_T")
     hold_t = param(sitl, "COM_OBL_HOLD_T")
     assert (loss_t, hold_t) == (0.5, 5.0), "the PX4-like defaults"
@@ -147,7 +166,8 @@ def test_offboard_loss_holds_then_lands(sitl, take_off):
     assert hold_modes and all(mode == "LOITER" for mode in hold_modes), f"held in {hold_modes}, not AUTO.LOITER"
 
 
-def test_ground_link_loss_returns_home_and_lands(sitl, take_off):
+def test_ground_link_loss_returns_home_and_lands(realtime_sitl, take_off):
+    sitl = realtime_sitl
     param(sitl, "NAV_DLL_ACT", 2)  # 0 none, 1 hold, 2 return, 3 land
     dl_t = param(sitl, "COM_DL_LOSS_T", 3.0)
     rtl_alt = param(sitl, "RTL_RETURN_ALT")
