@@ -340,9 +340,10 @@ impl<const N: usize> FlightController<N> {
         let mut att = g.att;
         // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
         // sticks change what they ask at any moment, by any amount; so do
-        // OFFBOARD's streamed setpoints, but not the turn a failover makes.
-        let streamed = self.commander.mode == Mode::Offboard && !self.failover.active();
-        if self.commander.mode == Mode::Hold || streamed {
+        // OFFBOARD's streamed setpoints and a mission's attitude items, but
+        // not the turn a failover makes.
+        let posed = matches!(self.commander.mode, Mode::Offboard | Mode::Mission);
+        if self.commander.mode == Mode::Hold || (posed && !self.failover.active()) {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }

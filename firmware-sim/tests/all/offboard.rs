@@ -10,64 +10,15 @@
 //! 45-degree roll, yawing round through 180 degrees (`demo_flight.py`),
 //! streamed as the script streams it.
 
+use super::poses::{sweep, Figures, Leg};
 use firmware_sim::sweep::take_off;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::setpoint::Setpoint;
 use omni_control::{params::Params, Command, Mode};
 use omni_model::Vehicle;
-use omni_plant::rng::{mix, SplitMix};
-use omni_sim::Tick;
 
 /// Ticks between two streamed setpoints (50 Hz at 1 kHz).
 const STREAM_EVERY: usize = 20;
-
-/// Random draws: the plant's splitmix64 stream.
-struct Draws(SplitMix);
-
-impl Draws {
-    fn new(seed: u64) -> Draws {
-        Draws(SplitMix(mix(seed ^ 0x2545_F491_4F6C_DD1D)))
-    }
-
-    /// Uniform in [lo, hi).
-    fn within(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.0.uniform()
-    }
-
-    /// A rotation uniform over all rotations (Shoemake's method).
-    fn rotation(&mut self) -> UnitQuaternion<f64> {
-        use std::f64::consts::TAU;
-        let (u1, u2, u3) = (self.0.uniform(), self.0.uniform(), self.0.uniform());
-        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-        UnitQuaternion::from_quaternion(Quaternion::new(
-            a * (TAU * u2).sin(),
-            a * (TAU * u2).cos(),
-            b * (TAU * u3).sin(),
-            b * (TAU * u3).cos(),
-        ))
-    }
-}
-
-/// What one streamed flight did.
-#[derive(Debug, Default)]
-struct Figures {
-    /// Largest distance from the position reference, m.
-    error: f64,
-    /// Largest angle from the attitude reference, rad.
-    att_error: f64,
-    /// Lowest height above home, m.
-    lowest: f64,
-    /// Share of ticks the allocator saturated.
-    saturated: f64,
-    /// Over the last 3 s of the last pose: largest body rate (rad/s),
-    /// distance from its target (m) and angle from its attitude (rad).
-    late_rate: f64,
-    late_off: f64,
-    late_att: f64,
-}
-
-/// One pose to hold: where (NED, m), at which attitude, for how long (s).
-type Leg = (Vector3<f64>, UnitQuaternion<f64>, f64);
 
 /// Takes off to 3 m and switches to OFFBOARD, then streams each leg's pose
 /// every [`STREAM_EVERY`] ticks for its time; the last leg is judged over
@@ -76,13 +27,11 @@ fn fly(v: &Vehicle<8>, legs: &[Leg], noisy: bool, label: &str) -> Figures {
     let level = UnitQuaternion::identity();
     let (mut tick, _, _) = take_off(v, &level, noisy, Params::default());
     let home = tick.controller().home();
-    let mut f = Figures {
-        lowest: f64::INFINITY,
-        ..Figures::default()
-    };
+    let mut f = Figures::default();
     let (mut saturated, mut ticks) = (0u32, 0u32);
     for (k, (position, attitude, hold)) in legs.iter().enumerate() {
-        let sp = Setpoint::pose(home + position, *attitude);
+        let pose = (home + position, *attitude, *hold);
+        let sp = Setpoint::pose(pose.0, pose.1);
         let n = (hold * 1000.0).round() as usize;
         let last = k + 1 == legs.len();
         for i in 0..n {
@@ -91,12 +40,9 @@ fn fly(v: &Vehicle<8>, legs: &[Leg], noisy: bool, label: &str) -> Figures {
             }
             saturated += u32::from(tick.step(None).saturated);
             ticks += 1;
-            judge(&tick, &mut f, home);
+            f.judge(&tick, home);
             if last && i + 3000 >= n {
-                let s = tick.plant().state();
-                f.late_rate = f.late_rate.max(s.rates.norm());
-                f.late_off = f.late_off.max((s.position - home - position).norm());
-                f.late_att = f.late_att.max(s.attitude.angle_to(attitude));
+                f.judge_late(&tick, &pose);
             }
         }
     }
@@ -104,77 +50,6 @@ fn fly(v: &Vehicle<8>, legs: &[Leg], noisy: bool, label: &str) -> Figures {
     assert!(tick.controller().armed(), "{label}");
     f.saturated = f64::from(saturated) / f64::from(ticks);
     f
-}
-
-/// The figures one tick adds.
-fn judge<const N: usize>(tick: &Tick<N>, f: &mut Figures, home: Vector3<f64>) {
-    let s = tick.plant().state();
-    let (pos_ref, att_ref) = tick.controller().references();
-    f.error = f.error.max((s.position - pos_ref.position).norm());
-    f.att_error = f.att_error.max(s.attitude.angle_to(&att_ref.attitude));
-    f.lowest = f.lowest.min(home.z - s.position.z);
-}
-
-/// A draw: six poses anywhere in the box at any attitude, 0.5-4 s each,
-/// then a seventh held 8 s.
-fn legs(seed: u64) -> Vec<Leg> {
-    let mut d = Draws::new(seed);
-    (0..7)
-        .map(|k| {
-            let p = Vector3::new(
-                d.within(-3.0, 3.0),
-                d.within(-3.0, 3.0),
-                -d.within(2.0, 5.0),
-            );
-            let hold = if k == 6 { 8.0 } else { d.within(0.5, 4.0) };
-            (p, d.rotation(), hold)
-        })
-        .collect()
-}
-
-/// The sweep: `draws` flights, each judged against the bounds; prints the
-/// worst figures.
-fn sweep(v: &Vehicle<8>, draws: u64, noisy: bool, bounds: &Figures) {
-    let flights: Vec<(u64, Figures)> = (0..draws)
-        .map(|seed| (seed, fly(v, &legs(seed), noisy, &format!("seed {seed}"))))
-        .collect();
-    let worst = |g: fn(&Figures) -> f64| flights.iter().map(|(_, f)| g(f)).fold(f64::MIN, f64::max);
-    let median = |g: fn(&Figures) -> f64| {
-        let mut v: Vec<f64> = flights.iter().map(|(_, f)| g(f)).collect();
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    println!(
-        "{draws} draws, noisy {noisy}: from the position reference at most {:.3} m (median {:.3}), \
-         from the attitude reference {:.2} deg (median {:.2}), lowest {:.2} m above home, \
-         saturated at most {:.1} % of the time (median {:.1}); last 3 s: rates below {:.4} rad/s, \
-         within {:.4} m and {:.3} deg of the pose",
-        worst(|f| f.error),
-        median(|f| f.error),
-        worst(|f| f.att_error).to_degrees(),
-        median(|f| f.att_error).to_degrees(),
-        -worst(|f| -f.lowest),
-        100.0 * worst(|f| f.saturated),
-        100.0 * median(|f| f.saturated),
-        worst(|f| f.late_rate),
-        worst(|f| f.late_off),
-        worst(|f| f.late_att).to_degrees()
-    );
-    if std::env::var("OFFBOARD_LIST").is_ok() {
-        for (seed, f) in &flights {
-            println!("seed {seed}: {f:?}");
-        }
-    }
-    for (seed, f) in &flights {
-        let label = format!("seed {seed}, noisy {noisy}");
-        assert!(f.error < bounds.error, "{label}: {f:?}");
-        assert!(f.att_error < bounds.att_error, "{label}: {f:?}");
-        assert!(f.lowest > bounds.lowest, "{label}: {f:?}");
-        assert!(f.saturated < bounds.saturated, "{label}: {f:?}");
-        assert!(f.late_rate < bounds.late_rate, "{label}: {f:?}");
-        assert!(f.late_off < bounds.late_off, "{label}: {f:?}");
-        assert!(f.late_att < bounds.late_att, "{label}: {f:?}");
-    }
 }
 
 // Measured (60 ideal draws, 30 noisy): at most 0.36 / 0.29 m from the
@@ -190,6 +65,7 @@ fn sweep(v: &Vehicle<8>, draws: u64, noisy: bool, bounds: &Figures) {
 fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
     sweep(
         &Vehicle::paper_default(),
+        fly,
         60,
         false,
         &Figures {
@@ -208,6 +84,7 @@ fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
 fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
     sweep(
         &Vehicle::paper_default(),
+        fly,
         30,
         true,
         &Figures {
@@ -235,6 +112,7 @@ fn random_streamed_poses_keep_the_skewed_octorotor() {
     let v = Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle");
     sweep(
         &v,
+        fly,
         30,
         false,
         &Figures {

@@ -106,10 +106,13 @@ parameters! {
     // takes them too (its streamed setpoints jump as sticks do): 60 draws
     // of random poses and attitudes at the auto modes' went up to 9.6 m
     // from the reference and onto the ground; at these they stay within
-    // 0.36 m (tests/all/offboard.rs). A failover's own turn is the auto
-    // modes'.
-    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding) and OFFBOARD";
-    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL and OFFBOARD";
+    // 0.36 m (tests/all/offboard.rs). So do missions (PX4 flies them at
+    // MPC_ACC_HOR too): 60 draws of the same poses as attitude items and
+    // waypoints went up to 5.7 m from the reference and onto the ground at
+    // REF_ACC_MAX and REF_ANGACC_MAX; at these they stay within 0.19 m
+    // (tests/all/mission_poses.rs). A failover's own turn is REF_*'s.
+    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding), OFFBOARD and missions";
+    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL, OFFBOARD and missions";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
     // at 150 deg/s stay within 0.53 m of the reference (firmware-sim's tests/all/sticks.rs,
     // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of
