@@ -35,7 +35,8 @@ fn the_demo_plan_flies_headless_item_by_item_and_lands_where_it_took_off() {
     // Item 2 (command 31010, the attitude item) turns it to a 45-degree
     // roll and a 90-degree yaw, held at the next waypoint (item 3, 2.5 m
     // up); item 5 levels it again (the reference critically damped at
-    // REF_ATT_W 4 rad/s: 4 degrees left after 1 s, 0.1 after 2 s).
+    // REF_ATT_W 4 rad/s, turning at most at REF_MAN_ANGACC 3 rad/s^2 in a
+    // mission: 6.4 degrees left after 1 s, 0.2 after 2 s).
     let at = |t: f64| rows.iter().find(|r| r.t >= t).expect("row");
     let when = |item: &str| {
         let text = format!("mission item {item} reached");
