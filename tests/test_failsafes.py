@@ -288,11 +288,12 @@ def test_geofence_breach_returns_home(sitl, take_off):
     assert all(mode != "OFFBOARD" for _, mode, _ in hbs), hbs
     # The overshoot: it crosses at the cruise speed REF_VEL_MAX (3 m/s) and
     # the return first holds where the breach was seen, so the reference
-    # brakes at REF_ACC_MAX (6 m/s^2): 0.75 m, plus the tracking lag.
-    # Measured 1.09 m beyond the fence; asserted < 1.5 m.
+    # brakes at the return's MPC_ACC_HOR (3 m/s^2, as PX4's): 1.5 m, plus
+    # the tracking lag. Measured 1.82 m beyond the fence (1.09 when returns
+    # braked at REF_ACC_MAX, 6 m/s^2); asserted < 2.2 m.
     far = max(horizontal(p[1:], home) for p in sitl.track)
     print(f"farthest {far:.3f} m from home, {far - fence:.3f} m beyond the fence")
-    assert fence < far < fence + 1.5, far
+    assert fence < far < fence + 2.2, far
     top = max(home[2] - p[3] for p in sitl.between(ba))
     assert abs(top - rtl_alt) < 0.15, top
     final = sitl.track[-1]

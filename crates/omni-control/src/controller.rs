@@ -340,10 +340,14 @@ impl<const N: usize> FlightController<N> {
         let mut att = g.att;
         // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
         // sticks change what they ask at any moment, by any amount; so do
-        // OFFBOARD's streamed setpoints and a mission's attitude items, but
-        // not the turn a failover makes.
-        let posed = matches!(self.commander.mode, Mode::Offboard | Mode::Mission);
-        if self.commander.mode == Mode::Hold || (posed && !self.failover.active()) {
+        // OFFBOARD's streamed setpoints and a mission's attitude items, and
+        // a landing or return levels from any attitude while it moves. Not
+        // the turn a failover makes (nor its landing).
+        let gentle = matches!(
+            self.commander.mode,
+            Mode::Offboard | Mode::Mission | Mode::Land | Mode::Rtl
+        );
+        if self.commander.mode == Mode::Hold || (gentle && !self.failover.active()) {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }

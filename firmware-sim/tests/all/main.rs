@@ -6,6 +6,7 @@ mod campaign;
 mod closed_loop;
 mod failures;
 mod fuzz_corpus;
+mod landing_poses;
 mod mavlink_client;
 mod mission_poses;
 mod mission_stage;

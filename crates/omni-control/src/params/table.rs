@@ -43,10 +43,10 @@ parameters! {
     ATT_I_MAX: f64 = 3.0, [0.0, 50.0], "rad/s^2", "largest integral angular acceleration";
     REF_POS_W: f64 = 3.0, [0.1, 20.0], "rad/s", "bandwidth of the position reference (critically damped)";
     REF_VEL_MAX: f64 = 3.0, [0.1, 20.0], "m/s", "largest reference speed";
-    REF_ACC_MAX: f64 = 6.0, [0.1, 30.0], "m/s^2", "largest reference acceleration";
+    REF_ACC_MAX: f64 = 6.0, [0.1, 30.0], "m/s^2", "largest reference acceleration in AUTO.TAKEOFF, AUTO.LOITER (and goto), orbits and a failover's turn (MPC_ACC_HOR in the other modes)";
     REF_ATT_W: f64 = 4.0, [0.1, 40.0], "rad/s", "bandwidth of the attitude reference (critically damped)";
     REF_RATE_MAX: f64 = 3.0, [0.1, 20.0], "rad/s", "largest reference angular rate";
-    REF_ANGACC_MAX: f64 = 8.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration";
+    REF_ANGACC_MAX: f64 = 8.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in AUTO.TAKEOFF, AUTO.LOITER (and goto), orbits and a failover's turn (REF_MAN_ANGACC in the other modes)";
     EST_ATT_GAIN: f64 = 0.05, [0.0, 1.0], "", "fraction of an attitude fix's error corrected";
     EST_BIAS_GAIN: f64 = 0.002, [0.0, 0.1], "", "fraction of an attitude fix's error taken as gyro bias";
     EST_POS_GAIN: f64 = 0.2, [0.0, 1.0], "", "fraction of a position fix's error corrected";
@@ -110,9 +110,13 @@ parameters! {
     // MPC_ACC_HOR too): 60 draws of the same poses as attitude items and
     // waypoints went up to 5.7 m from the reference and onto the ground at
     // REF_ACC_MAX and REF_ANGACC_MAX; at these they stay within 0.19 m
-    // (tests/all/mission_poses.rs). A failover's own turn is REF_*'s.
-    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding), OFFBOARD and missions";
-    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL, OFFBOARD and missions";
+    // (tests/all/mission_poses.rs). And landings and returns, which level
+    // from wherever they find the vehicle: from 30 random poses each they
+    // went up to 0.83 and 1.8 m from the reference at REF_*, 0.11 m at
+    // these (tests/all/landing_poses.rs). A failover's own turn and
+    // landing are REF_*'s.
+    MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding), OFFBOARD, AUTO.MISSION, AUTO.LAND and AUTO.RTL";
+    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL, OFFBOARD, AUTO.MISSION, AUTO.LAND and AUTO.RTL";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
     // at 150 deg/s stay within 0.53 m of the reference (firmware-sim's tests/all/sticks.rs,
     // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of
