@@ -327,10 +327,9 @@ impl<const N: usize> FlightController<N> {
         }
     }
 
-    /// Advances the reference models towards the targets and runs the pose
-    /// PID: the body wrench that tracks them.
-    fn track(&mut self, e: &Estimate) -> Wrench {
-        let (g, dt) = (&self.gains, self.dt);
+    /// The reference models' limits in this mode: (position, attitude).
+    fn shaping(&self) -> (Shaping, Shaping) {
+        let g = &self.gains;
         let mut pos = g.pos;
         if self.commander.mode == Mode::Mission {
             pos.rate_max = self.navigator.mission.cruise().unwrap_or(pos.rate_max);
@@ -341,16 +340,31 @@ impl<const N: usize> FlightController<N> {
         // POSCTL accelerates as PX4's (MPC_ACC_HOR), and turns gently:
         // sticks change what they ask at any moment, by any amount; so do
         // OFFBOARD's streamed setpoints and a mission's attitude items, and
-        // a landing or return levels from any attitude while it moves. Not
+        // a landing or return levels from any attitude while it moves. An
+        // orbit keeps REF_ACC_MAX (it bounds its centripetal acceleration)
+        // but turns gently too: a tilted vehicle yaws round its circle. Not
         // the turn a failover makes (nor its landing).
-        let gentle = matches!(
-            self.commander.mode,
-            Mode::Offboard | Mode::Mission | Mode::Land | Mode::Rtl
-        );
-        if self.commander.mode == Mode::Hold || (gentle && !self.failover.active()) {
+        let (mode, free) = (self.commander.mode, !self.failover.active());
+        let gentle = mode == Mode::Hold
+            || (free
+                && matches!(
+                    mode,
+                    Mode::Offboard | Mode::Mission | Mode::Land | Mode::Rtl
+                ));
+        if gentle {
             pos.accel_max = pos.accel_max.min(g.nav.sticks.accel);
+        }
+        if gentle || (free && mode == Mode::Orbit) {
             att.accel_max = att.accel_max.min(g.nav.sticks.angular_accel);
         }
+        (pos, att)
+    }
+
+    /// Advances the reference models towards the targets and runs the pose
+    /// PID: the body wrench that tracks them.
+    fn track(&mut self, e: &Estimate) -> Wrench {
+        let dt = self.dt;
+        let (mut pos, att) = self.shaping();
         self.limit_failed(&mut pos);
         let t = &mut self.navigator.targets;
         let force = match t.translation {

@@ -11,6 +11,7 @@ mod mavlink_client;
 mod mission_poses;
 mod mission_stage;
 mod offboard;
+mod orbit_poses;
 mod paper_table3;
 mod poses;
 mod scenario_files;

@@ -46,7 +46,7 @@ parameters! {
     REF_ACC_MAX: f64 = 6.0, [0.1, 30.0], "m/s^2", "largest reference acceleration in AUTO.TAKEOFF, AUTO.LOITER (and goto), orbits and a failover's turn (MPC_ACC_HOR in the other modes)";
     REF_ATT_W: f64 = 4.0, [0.1, 40.0], "rad/s", "bandwidth of the attitude reference (critically damped)";
     REF_RATE_MAX: f64 = 3.0, [0.1, 20.0], "rad/s", "largest reference angular rate";
-    REF_ANGACC_MAX: f64 = 8.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in AUTO.TAKEOFF, AUTO.LOITER (and goto), orbits and a failover's turn (REF_MAN_ANGACC in the other modes)";
+    REF_ANGACC_MAX: f64 = 8.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in AUTO.TAKEOFF, AUTO.LOITER (and goto) and a failover's turn (REF_MAN_ANGACC in the other modes)";
     EST_ATT_GAIN: f64 = 0.05, [0.0, 1.0], "", "fraction of an attitude fix's error corrected";
     EST_BIAS_GAIN: f64 = 0.002, [0.0, 0.1], "", "fraction of an attitude fix's error taken as gyro bias";
     EST_POS_GAIN: f64 = 0.2, [0.0, 1.0], "", "fraction of a position fix's error corrected";
@@ -113,10 +113,13 @@ parameters! {
     // (tests/all/mission_poses.rs). And landings and returns, which level
     // from wherever they find the vehicle: from 30 random poses each they
     // went up to 0.83 and 1.8 m from the reference at REF_*, 0.11 m at
-    // these (tests/all/landing_poses.rs). A failover's own turn and
+    // these (tests/all/landing_poses.rs). Orbits turn at REF_MAN_ANGACC
+    // (a tilted vehicle yawing round the circle: 5.0 m -> 0.45 m over 30
+    // draws, tests/all/orbit_poses.rs) and accelerate at REF_ACC_MAX, the
+    // bound of their centripetal acceleration. A failover's own turn and
     // landing are REF_*'s.
     MPC_ACC_HOR: f64 = 3.0, [0.5, 15.0], "m/s^2", "largest reference acceleration in POSCTL (with sticks or holding), OFFBOARD, AUTO.MISSION, AUTO.LAND and AUTO.RTL";
-    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL, OFFBOARD, AUTO.MISSION, AUTO.LAND and AUTO.RTL";
+    REF_MAN_ANGACC: f64 = 3.0, [0.1, 200.0], "rad/s^2", "largest reference angular acceleration in POSCTL, OFFBOARD, AUTO.MISSION, AUTO.LAND, AUTO.RTL and orbits";
     // PX4's 150: with POSCTL's accelerations above, random full sticks
     // at 150 deg/s stay within 0.53 m of the reference (firmware-sim's tests/all/sticks.rs,
     // 300 draws); at REF_ACC_MAX and REF_ANGACC_MAX 114 of 200 draws of
