@@ -10,8 +10,8 @@ use omni_model::{RotorVector, Vehicle, Wrench, GRAVITY};
 use crate::commander::{Commander, FailsafeAction, LandDetector};
 use crate::demand;
 use crate::estimator::{Estimate, Estimator};
-use crate::failover::TOUCHDOWN_LEVEL_ALT;
 use crate::failover::{Degraded, Failover, FailoverSettings, ACTION_DELAY, FAILED_STOP};
+use crate::failover::{SINK_ALT, TOUCHDOWN_LEVEL_ALT};
 use crate::failure::FailureDetector;
 use crate::gains::Gains;
 use crate::navigator::{Done, NavContext, Navigator};
@@ -77,6 +77,9 @@ pub struct FlightController<const N: usize = 8> {
     pose: PoseController,
     /// Whether a landing is in its last metre ([`TOUCHDOWN_LEVEL_ALT`]).
     touchdown: bool,
+    /// Whether the vehicle sank [`SINK_ALT`] below its reference with rotors
+    /// failed (latched while they stay failed).
+    sinking: bool,
     pub(crate) alloc: Allocator<N>,
     /// The attitude the allocation's weights were last set for (None:
     /// to be set again).
@@ -122,6 +125,7 @@ impl<const N: usize> FlightController<N> {
             att_ref: AttitudeRef::at(UnitQuaternion::identity()),
             pose: PoseController::default(),
             touchdown: false,
+            sinking: false,
             alloc,
             weights_for: None,
             hover: hover_check,
@@ -317,11 +321,22 @@ impl<const N: usize> FlightController<N> {
             && matches!(self.commander.mode, Mode::Land | Mode::Rtl | Mode::Mission);
         let low = self.commander.home.z - e.position.z < TOUCHDOWN_LEVEL_ALT;
         self.touchdown = landing && (self.touchdown || low);
+        let below = e.position.z - self.pos_ref.position.z;
+        let sinking = self.failover.active() && (self.sinking || below > SINK_ALT);
+        if sinking && !self.sinking {
+            self.log.say(
+                true,
+                format!("sinking {below:.1} m below the reference: turning to more lift"),
+            );
+        }
+        self.sinking = sinking;
         let s = self.gains.failover;
         if self.touchdown {
             s.touchdown()
         } else if landing {
             s.descent()
+        } else if self.sinking {
+            s.sinking()
         } else {
             s
         }

@@ -67,6 +67,10 @@ pub struct FailoverSettings {
     pub action: FailsafeAction,
 }
 
+/// Depth below the position reference (m) at which a vehicle with failed
+/// rotors counts as sinking ([`FailoverSettings::sinking`]).
+pub const SINK_ALT: f64 = 0.25;
+
 /// Height above home below which a landing with failed rotors levels as
 /// far as hover allows, m ([`FailoverSettings::touchdown`]).
 pub const TOUCHDOWN_LEVEL_ALT: f64 = 1.0;
@@ -90,6 +94,16 @@ impl FailoverSettings {
             target: TOUCHDOWN_MARGIN,
             band_clear: 0.0,
             ..self.descent()
+        }
+    }
+
+    /// The settings once the vehicle sank [`SINK_ALT`] below its reference:
+    /// an attitude is held only with FD_ATT_TARGET's margin (staying in the
+    /// air comes before the attitude asked for).
+    pub fn sinking(self) -> FailoverSettings {
+        FailoverSettings {
+            margin: self.margin.max(self.target),
+            ..self
         }
     }
 

@@ -85,8 +85,11 @@ fn single_failures_over_the_15_degree_grid_paper_octorotor_floor() {
 #[ignore = "the full grid (minutes): cargo test --release -p firmware-sim --test all -- failures:: --ignored"]
 fn single_failures_over_the_15_degree_grid_skewed_octorotor_floor() {
     // 1053 and none on the ground before OFFBOARD's own accelerations
-    // turned the holds more slowly (2026-12-22): 1050, one on the ground.
-    grid_floor::<8>("skewed-octorotor", 15.0, 1050, 1, 9);
+    // turned the holds more slowly (2026-12-22): 1050, one on the ground
+    // (roll 135 pitch -60, rotor 5: the attitude kept at margin 0.04 sank
+    // 3 m). Since a sinking vehicle turns to FD_ATT_TARGET's margin
+    // (SINK_ALT): 1049, none on the ground, the deepest sink 1.53 m.
+    grid_floor::<8>("skewed-octorotor", 15.0, 1049, 0, 10);
 }
 
 #[test]
@@ -325,4 +328,35 @@ fn the_allocation_weights_follow_the_failed_set() {
     fly!(2);
     assert!(!tick.controller().failed_rotors()[1]);
     assert_eq!(*tick.controller().allocator().weights(), all);
+}
+
+/// Staying in the air comes before the attitude: the skewed octorotor at
+/// roll 135, pitch -60 loses rotor 5. That attitude still hovers with
+/// FD_ATT_MARGIN (0.04), so it was kept; the failure's first 0.3 s tumble
+/// the vehicle, it sinks, and at a 4 % margin it cannot stop the sink: it
+/// reached the ground 3 m down. Sinking SINK_ALT below its reference, it
+/// now holds an attitude with FD_ATT_TARGET's margin, says so, and comes
+/// back (measured: 1.50 m at the deepest, still and in place at roll 159
+/// pitch -43).
+#[test]
+fn a_vehicle_that_sinks_with_rotors_failed_turns_to_more_lift() {
+    let v = shipped::<8>("skewed-octorotor");
+    let q = UnitQuaternion::from_euler_angles(135f64.to_radians(), -60f64.to_radians(), 0.0);
+    let failed: [bool; 8] = std::array::from_fn(|k| k == 4);
+    let j = fly_failure(
+        &v,
+        &FailureHold {
+            attitude: q,
+            noisy: false,
+            failed,
+        },
+    );
+    eprintln!("{j:?}");
+    assert!(j.flying && j.sank < 2.0, "{j:?}");
+    assert!(j.said.iter().any(|t| t.starts_with("sinking")), "{j:?}");
+    assert!(
+        j.said.iter().any(|t| t.starts_with("holding roll")),
+        "{j:?}"
+    );
+    assert!(j.late_rate < 0.01 && j.late_offset < 0.05, "{j:?}");
 }
