@@ -68,7 +68,8 @@ pub struct FailoverSettings {
 }
 
 /// Depth below the position reference (m) at which a vehicle with failed
-/// rotors counts as sinking ([`FailoverSettings::sinking`]).
+/// rotors that is going down counts as sinking
+/// ([`FailoverSettings::sinking`]).
 pub const SINK_ALT: f64 = 0.25;
 
 /// Height above home below which a landing with failed rotors levels as

@@ -6,11 +6,9 @@
 //! references, touches down level at the landing speed where it should,
 //! and disarms. In simulation time, with and without sensor noise.
 
-use super::poses::{legs, Figures};
-use firmware_sim::sweep::take_off;
+use super::poses::{posed, skewed, Figures};
 use nalgebra::{UnitQuaternion, Vector3};
-use omni_control::setpoint::Setpoint;
-use omni_control::{params::Params, Command};
+use omni_control::Command;
 use omni_model::Vehicle;
 
 /// Ticks a landing or return may take before it counts as lost.
@@ -37,18 +35,7 @@ struct Landing {
 /// flies until disarmed; `rtl`: the touchdown belongs at home, else below
 /// where the command found the vehicle.
 fn fly(v: &Vehicle<8>, seed: u64, noisy: bool, rtl: bool) -> Landing {
-    let level = UnitQuaternion::identity();
-    let (mut tick, _, _) = take_off(v, &level, noisy, Params::default());
-    let home = tick.controller().home();
-    for (p, q, _) in &legs(seed)[..2] {
-        let sp = Setpoint::pose(home + p, *q);
-        for i in 0..4000 {
-            if i % 20 == 0 {
-                tick.controller_mut().command(Command::Offboard(sp));
-            }
-            tick.step(None);
-        }
-    }
+    let (mut tick, home) = posed(v, seed, noisy);
     let goal = if rtl {
         home
     } else {
@@ -136,11 +123,7 @@ fn returns_from_random_poses_level_and_touch_down_at_home() {
 /// its inertia) from the same poses.
 #[test]
 fn the_skewed_octorotor_lands_and_returns_from_random_poses() {
-    let path = format!(
-        "{}/../crates/omni-model/vehicles/skewed-octorotor.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let v = Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle");
+    let v = skewed();
     sweep(&v, 15, false, false, 0.25, 12.0_f64.to_radians(), 0.05);
     sweep(&v, 15, false, true, 0.25, 12.0_f64.to_radians(), 0.05);
 }

@@ -6,7 +6,7 @@
 //! noise, in simulation time. The vehicle stays under control, finishes
 //! the mission, and is still at its last pose for 3 s after.
 
-use super::poses::{sweep, Figures, Leg};
+use super::poses::{skewed, sweep, Figures, Leg};
 use firmware_sim::sweep::take_off;
 use nalgebra::UnitQuaternion;
 use omni_control::mission::{MissionItem, MissionPlan};
@@ -78,15 +78,7 @@ fn random_missions_with_attitude_items_keep_the_vehicle_and_it_settles() {
         fly,
         60,
         false,
-        &Figures {
-            error: 0.5,
-            att_error: 5.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.02,
-            late_off: 0.01,
-            late_att: 0.2_f64.to_radians(),
-        },
+        &Figures::ideal_bounds(),
     );
 }
 
@@ -97,15 +89,7 @@ fn random_missions_with_attitude_items_and_sensor_noise_keep_the_vehicle() {
         fly,
         30,
         true,
-        &Figures {
-            error: 0.5,
-            att_error: 5.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.1,
-            late_off: 0.03,
-            late_att: 1.0_f64.to_radians(),
-        },
+        &Figures::noisy_bounds(),
     );
 }
 
@@ -113,24 +97,5 @@ fn random_missions_with_attitude_items_and_sensor_noise_keep_the_vehicle() {
 /// its inertia) under the same missions.
 #[test]
 fn random_missions_with_attitude_items_keep_the_skewed_octorotor() {
-    let path = format!(
-        "{}/../crates/omni-model/vehicles/skewed-octorotor.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let v = Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle");
-    sweep(
-        &v,
-        fly,
-        30,
-        false,
-        &Figures {
-            error: 0.5,
-            att_error: 12.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.02,
-            late_off: 0.01,
-            late_att: 0.5_f64.to_radians(),
-        },
-    );
+    sweep(&skewed(), fly, 30, false, &Figures::skewed_bounds());
 }

@@ -10,7 +10,7 @@
 //! 45-degree roll, yawing round through 180 degrees (`demo_flight.py`),
 //! streamed as the script streams it.
 
-use super::poses::{sweep, Figures, Leg};
+use super::poses::{skewed, sweep, Figures, Leg};
 use firmware_sim::sweep::take_off;
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::setpoint::Setpoint;
@@ -68,15 +68,7 @@ fn random_streamed_poses_keep_the_vehicle_and_it_settles() {
         fly,
         60,
         false,
-        &Figures {
-            error: 0.5,
-            att_error: 5.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.02,
-            late_off: 0.01,
-            late_att: 0.2_f64.to_radians(),
-        },
+        &Figures::ideal_bounds(),
     );
 }
 
@@ -87,15 +79,7 @@ fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
         fly,
         30,
         true,
-        &Figures {
-            error: 0.5,
-            att_error: 5.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.1,
-            late_off: 0.03,
-            late_att: 1.0_f64.to_radians(),
-        },
+        &Figures::noisy_bounds(),
     );
 }
 
@@ -105,26 +89,7 @@ fn random_streamed_poses_with_sensor_noise_keep_the_vehicle() {
 /// most 24 %; over the last 3 s within 1 mm and 0.27 degrees.
 #[test]
 fn random_streamed_poses_keep_the_skewed_octorotor() {
-    let path = format!(
-        "{}/../crates/omni-model/vehicles/skewed-octorotor.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let v = Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle");
-    sweep(
-        &v,
-        fly,
-        30,
-        false,
-        &Figures {
-            error: 0.5,
-            att_error: 12.0_f64.to_radians(),
-            lowest: 1.8,
-            saturated: 0.3,
-            late_rate: 0.02,
-            late_off: 0.01,
-            late_att: 0.5_f64.to_radians(),
-        },
-    );
+    sweep(&skewed(), fly, 30, false, &Figures::skewed_bounds());
 }
 
 /// `demo_flight.py`'s square: 2 m sides at 2 m up (the script's

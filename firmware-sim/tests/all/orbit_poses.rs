@@ -4,12 +4,9 @@
 //! behaviour in turn, keeping its tilt, for 20 s. It stays near its
 //! references and in the air. In simulation time.
 
-use super::poses::{legs, Draws, Figures};
-use firmware_sim::sweep::take_off;
-use nalgebra::UnitQuaternion;
+use super::poses::{posed, Draws, Figures};
 use omni_control::navigator::{OrbitRequest, YawBehaviour};
-use omni_control::setpoint::Setpoint;
-use omni_control::{params::Params, Command, CommandResult, Mode};
+use omni_control::{Command, CommandResult, Mode};
 use omni_model::Vehicle;
 
 /// MAV_CMD_DO_ORBIT's yaw behaviours, 0 to 4.
@@ -27,18 +24,7 @@ const ORBIT_TICKS: u32 = 20_000;
 /// One orbit of draw `seed`: its figures (saturated: the share of the
 /// orbit's ticks) and what it was.
 fn fly(v: &Vehicle<8>, seed: u64) -> (Figures, String) {
-    let level = UnitQuaternion::identity();
-    let (mut tick, _, _) = take_off(v, &level, false, Params::default());
-    let home = tick.controller().home();
-    for (p, q, _) in &legs(seed)[..2] {
-        let sp = Setpoint::pose(home + p, *q);
-        for i in 0..4000 {
-            if i % 20 == 0 {
-                tick.controller_mut().command(Command::Offboard(sp));
-            }
-            tick.step(None);
-        }
-    }
+    let (mut tick, home) = posed(v, seed, false);
     let mut d = Draws::new(seed ^ 0x0b17);
     let (radius, speed) = (d.within(1.0, 5.0), d.within(0.5, 3.0));
     let yaw = YAWS[seed as usize % YAWS.len()];

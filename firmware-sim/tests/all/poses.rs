@@ -2,10 +2,41 @@
 //! attitude items): the draws, the figures of one flight, and the sweep
 //! that judges them against bounds.
 
+use firmware_sim::sweep::take_off;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use omni_control::setpoint::Setpoint;
+use omni_control::{params::Params, Command};
 use omni_model::Vehicle;
 use omni_plant::rng::{mix, SplitMix};
 use omni_sim::Tick;
+
+/// The skewed octorotor (the paper's axes turned, uneven arms, a tenth of
+/// its inertia), as shipped.
+pub fn skewed() -> Vehicle<8> {
+    let path = format!(
+        "{}/../crates/omni-model/vehicles/skewed-octorotor.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Vehicle::<8>::from_file(std::path::Path::new(&path)).expect("a shipped vehicle")
+}
+
+/// Takes off to 3 m and holds the first two poses of draw `seed` in
+/// OFFBOARD, 4 s each: the tick there and home (NED, m).
+pub fn posed(v: &Vehicle<8>, seed: u64, noisy: bool) -> (Tick<8>, Vector3<f64>) {
+    let level = UnitQuaternion::identity();
+    let (mut tick, _, _) = take_off(v, &level, noisy, Params::default());
+    let home = tick.controller().home();
+    for (p, q, _) in &legs(seed)[..2] {
+        let sp = Setpoint::pose(home + p, *q);
+        for i in 0..4000 {
+            if i % 20 == 0 {
+                tick.controller_mut().command(Command::Offboard(sp));
+            }
+            tick.step(None);
+        }
+    }
+    (tick, home)
+}
 
 /// Random draws: the plant's splitmix64 stream.
 pub struct Draws(SplitMix);
@@ -68,6 +99,39 @@ impl Default for Figures {
 }
 
 impl Figures {
+    /// The bounds of the paper's vehicle, ideal sensors.
+    pub fn ideal_bounds() -> Figures {
+        Figures {
+            error: 0.5,
+            att_error: 5.0_f64.to_radians(),
+            lowest: 1.8,
+            saturated: 0.3,
+            late_rate: 0.02,
+            late_off: 0.01,
+            late_att: 0.2_f64.to_radians(),
+        }
+    }
+
+    /// The bounds of the paper's vehicle with sensor noise.
+    pub fn noisy_bounds() -> Figures {
+        Figures {
+            late_rate: 0.1,
+            late_off: 0.03,
+            late_att: 1.0_f64.to_radians(),
+            ..Figures::ideal_bounds()
+        }
+    }
+
+    /// The bounds of the skewed octorotor, ideal sensors: its attitude
+    /// lags more in the turns (a tenth of the inertia, uneven arms).
+    pub fn skewed_bounds() -> Figures {
+        Figures {
+            att_error: 12.0_f64.to_radians(),
+            late_att: 0.5_f64.to_radians(),
+            ..Figures::ideal_bounds()
+        }
+    }
+
     /// The figures one tick adds (home: NED, m).
     pub fn judge<const N: usize>(&mut self, tick: &Tick<N>, home: Vector3<f64>) {
         let s = tick.plant().state();

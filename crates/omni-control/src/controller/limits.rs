@@ -21,8 +21,11 @@ impl<const N: usize> FlightController<N> {
             && matches!(self.commander.mode, Mode::Land | Mode::Rtl | Mode::Mission);
         let low = self.commander.home.z - e.position.z < TOUCHDOWN_LEVEL_ALT;
         self.touchdown = landing && (self.touchdown || low);
+        // Below the reference and going down (a climb the vehicle lags is
+        // not a sink).
         let below = e.position.z - self.pos_ref.position.z;
-        let sinking = self.failover.active() && (self.sinking || below > SINK_ALT);
+        let sinks = below > SINK_ALT && e.velocity.z > 0.0;
+        let sinking = self.failover.active() && (self.sinking || sinks);
         if sinking && !self.sinking {
             self.log.say(
                 true,
