@@ -15,7 +15,9 @@ impl<const N: usize> FlightController<N> {
     /// ([`FailoverSettings::descent`]); the touchdown's from when it comes
     /// within [`TOUCHDOWN_LEVEL_ALT`] of home to its end (latched: the
     /// estimate's noise about that height does not switch the attitude
-    /// back and forth).
+    /// back and forth); else, once the vehicle sank [`SINK_ALT`] below its
+    /// position reference going down, the sinking one's
+    /// ([`FailoverSettings::sinking`], latched while rotors stay failed).
     pub(super) fn failover_settings(&mut self, e: &Estimate) -> FailoverSettings {
         let landing = self.land.state() == LandedState::Landing
             && matches!(self.commander.mode, Mode::Land | Mode::Rtl | Mode::Mission);
