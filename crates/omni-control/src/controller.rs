@@ -75,10 +75,12 @@ pub struct FlightController<const N: usize = 8> {
     pub(crate) pos_ref: PositionRef,
     pub(crate) att_ref: AttitudeRef,
     pose: PoseController,
-    /// Whether a landing is in its last metre ([`TOUCHDOWN_LEVEL_ALT`]).
+    /// Whether a landing is in its last metre
+    /// ([`TOUCHDOWN_LEVEL_ALT`](crate::failover::TOUCHDOWN_LEVEL_ALT)).
     touchdown: bool,
-    /// Whether the vehicle sank [`SINK_ALT`] below its reference with rotors
-    /// failed (latched while they stay failed).
+    /// Whether the vehicle sank [`SINK_ALT`](crate::failover::SINK_ALT)
+    /// below its reference with rotors failed (latched while they stay
+    /// failed).
     sinking: bool,
     pub(crate) alloc: Allocator<N>,
     /// The attitude the allocation's weights were last set for (None:
