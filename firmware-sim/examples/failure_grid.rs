@@ -6,9 +6,10 @@
 //! within 5 cm) and on the ground, noise off.
 //!   cargo run --release -p firmware-sim --example failure_grid -- VEHICLE [STEP] [NAME=VALUE ...]
 //! VEHICLE: a file name in crates/omni-model/vehicles (paper-octorotor, ...).
-//! Then every case that reached the ground, one line each.
+//! Then the sinks of 0.5 m or more by depth, and every case that reached
+//! the ground or lost its attitude, one line each.
 
-use firmware_sim::failure_sweep::{failure_cases, grid_counts, LOST_ATTITUDE_DEG};
+use firmware_sim::failure_sweep::{failure_cases, grid_counts, FailureJudged, LOST_ATTITUDE_DEG};
 use omni_control::params::Params;
 use omni_model::{with_rotor_count, Vehicle};
 
@@ -49,6 +50,27 @@ fn run<const N: usize>(
     println!(
         "  not still and in place: {} sank 0.5 m or more, {} drifted 0.5 m or more, {} restless, {} lost the attitude",
         c.sank, c.drifted, c.restless, c.attitude_lost
+    );
+    let sinks: Vec<&FailureJudged> = cases
+        .iter()
+        .map(|c| &c.2)
+        .filter(|j| j.sank >= 0.5)
+        .collect();
+    let bins = [0.5, 0.75, 1.0, 1.5, 2.0, f64::INFINITY];
+    let counts: Vec<String> = bins
+        .windows(2)
+        .map(|w| {
+            let n = sinks
+                .iter()
+                .filter(|j| j.sank >= w[0] && j.sank < w[1])
+                .count();
+            format!("{}-{}: {n}", w[0], w[1])
+        })
+        .collect();
+    let turned = sinks.iter().map(|j| j.turned).sum::<f64>() / sinks.len().max(1) as f64;
+    println!(
+        "  sinks of 0.5 m or more by depth (m): {}; their mean turn {turned:.0} degrees",
+        counts.join(", ")
     );
     for (q, i, j) in cases.iter().filter(|c| c.2.sank > 2.9) {
         let (r, p, y) = q.euler_angles();

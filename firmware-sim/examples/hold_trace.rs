@@ -10,6 +10,8 @@
 //!   VEHICLE=crates/omni-model/vehicles/skewed-octorotor.toml NOISY=1 cargo run ...
 //!   PARAMS=CA_BAND_TARGET=2,ATT_KD=30 cargo run ...   (parameters by name)
 //!   EVERY=1 cargo run ...   (print every tick; default every 20)
+//!   SHORT=1 cargo run ...   (also each rotor's speed short of its command, rad/s)
+//!   PUSH=5,0,0 cargo run ...   (a world force, N, from 7 s to 8 s, as the sweep's push)
 
 use nalgebra::{UnitQuaternion, Vector3};
 use omni_control::params::Params;
@@ -50,6 +52,19 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
     }
     let home = tick.controller().home();
     let target = Vector3::new(home.x, home.y, home.z - 3.0);
+    let push: Option<Vector3<f64>> = match std::env::var("PUSH") {
+        Ok(s) => {
+            let f: Vec<f64> = s
+                .split(',')
+                .map(|x| x.parse().map_err(|e| format!("PUSH {s}: {e}")))
+                .collect::<Result<_, _>>()?;
+            match f[..] {
+                [x, y, z] => Some(Vector3::new(x, y, z)),
+                _ => return Err(format!("PUSH {s}: give fx,fy,fz")),
+            }
+        }
+        Err(_) => None,
+    };
     let mut last = [0.0; N];
     let every: usize = std::env::var("EVERY")
         .ok()
@@ -65,6 +80,13 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
         if k == 0 {
             tick.controller_mut()
                 .command(Command::SetMode(Mode::Offboard));
+        }
+        if let Some(f) = push {
+            let on = (7000..8000).contains(&k);
+            tick.plant_mut().set_external(omni_plant::ExternalWrench {
+                force_world: if on { f } else { Vector3::zeros() },
+                ..Default::default()
+            });
         }
         tick.step(None);
         let (fc, st) = (tick.controller(), tick.plant().state());
@@ -83,6 +105,13 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
                 rounded(v.thrusts_for_speeds(&o.speeds).iter().copied(), 1000.0),
                 o.saturated,
             );
+            if std::env::var("SHORT").is_ok() {
+                let short = st.rotor_speeds - o.speeds;
+                println!(
+                    "        speeds short of the commands (rad/s) {:?}",
+                    rounded(short.iter().copied(), 1.0)
+                );
+            }
             last = sides;
         }
     }
