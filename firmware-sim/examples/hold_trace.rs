@@ -59,8 +59,8 @@ fn trace<const N: usize>(v: &Vehicle<N>, holds: &[UnitQuaternion<f64>]) -> Resul
                 .map(|x| x.parse().map_err(|e| format!("PUSH {s}: {e}")))
                 .collect::<Result<_, _>>()?;
             match f[..] {
-                [x, y, z] => Some(Vector3::new(x, y, z)),
-                _ => return Err(format!("PUSH {s}: give fx,fy,fz")),
+                [x, y, z] if f.iter().all(|v| v.is_finite()) => Some(Vector3::new(x, y, z)),
+                _ => return Err(format!("PUSH {s}: give fx,fy,fz, finite, in N")),
             }
         }
         Err(_) => None,
